@@ -1,0 +1,1 @@
+"""dashboards: Rerun blueprints and reports drawn from recordings."""

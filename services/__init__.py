@@ -1,0 +1,1 @@
+"""services: the processes (master, slave, hardware, recorder, ...) and the ``teleop`` CLI."""

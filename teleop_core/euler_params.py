@@ -1,0 +1,175 @@
+"""Euler parameters (unit quaternions) as used by the paper, eqs. (1)-(16) and (39)-(45).
+
+Convention: arrays are **scalar-last** ``[ε1, ε2, ε3, ε4]`` (the order of scipy's
+``Rotation.as_quat`` and of pybullet), with ``ε̂ = k sin(θ/2)`` and ``ε4 = cos(θ/2)``.
+A rotation matrix ``R`` maps vectors of the rotated frame into the reference frame
+(``v_A = R_A_B v_B``). ``ε`` and ``−ε`` are the same orientation; functions that return a
+canonical representative return ``ε4 ≥ 0`` (the paper's uniqueness restriction). Angular
+velocities are expressed in the base frame {A} unless the name says otherwise.
+
+Inputs that are not unit quaternions within 1e-3 raise ``ValueError``; smaller deviations
+are normalised silently.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from teleop_core._validate import as_array, as_unit_quaternion
+
+__all__ = [
+    "IDENTITY",
+    "angle",
+    "canonical",
+    "from_axis_angle",
+    "from_matrix",
+    "inverse",
+    "multiply",
+    "normalize",
+    "rates",
+    "relative",
+    "skew",
+    "to_matrix",
+    "w_matrix",
+]
+
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def skew(v) -> np.ndarray:
+    """Cross-product matrix ``[v]×`` of eq. (11): ``skew(a) @ b == a × b``."""
+    x, y, z = v[0], v[1], v[2]
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def normalize(eps) -> np.ndarray:
+    """Scale ``eps`` to unit norm (eq. 6). Raises ``ValueError`` for a zero or non-finite input."""
+    e = as_array("eps", eps, (4,))
+    n = float(np.sqrt(e @ e))
+    if n < 1e-12:
+        raise ValueError("eps: zero quaternion cannot be normalised")
+    return e / n
+
+
+def canonical(eps) -> np.ndarray:
+    """Return the representative with ``ε4 ≥ 0`` (the paper's uniqueness rule, after eq. 8)."""
+    e = as_unit_quaternion("eps", eps)
+    return -e if e[3] < 0.0 else e
+
+
+def from_axis_angle(axis, theta_rad: float) -> np.ndarray:
+    """Euler parameters of a rotation by ``theta_rad`` about ``axis`` (eqs. 1-4)."""
+    k = as_array("axis", axis, (3,))
+    n = float(np.sqrt(k @ k))
+    if n < 1e-12:
+        raise ValueError("axis: zero vector")
+    half = 0.5 * float(theta_rad)
+    return np.concatenate([k / n * math.sin(half), [math.cos(half)]])
+
+
+def to_matrix(eps) -> np.ndarray:
+    """Rotation matrix of ``eps``, eq. (9) (equivalently eq. 5):
+
+    ``R = (ε4² − ε̂ᵀε̂) I + 2 ε̂ε̂ᵀ + 2 ε4 [ε̂]×``
+    """
+    e = as_unit_quaternion("eps", eps)
+    v, w = e[:3], e[3]
+    return (w * w - v @ v) * np.eye(3) + 2.0 * np.outer(v, v) + 2.0 * w * skew(v)
+
+
+def from_matrix(R) -> np.ndarray:
+    """Euler parameters of a rotation matrix, with ``ε4 ≥ 0``; robust for every rotation.
+
+    Shepperd's method: of the four candidates ``4ε_i² = 1 ± ...`` the largest is taken as the
+    pivot, so that no division by a small number happens (180° rotations included).
+    """
+    m = as_array("R", R, (3, 3))
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    diag = (m[0, 0], m[1, 1], m[2, 2])
+    i = int(np.argmax(diag))
+    if tr >= diag[i]:
+        w = 0.5 * math.sqrt(max(1.0 + tr, 0.0))
+        f = 0.25 / w
+        e = np.array([(m[2, 1] - m[1, 2]) * f, (m[0, 2] - m[2, 0]) * f, (m[1, 0] - m[0, 1]) * f, w])
+    else:
+        j, k = (i + 1) % 3, (i + 2) % 3
+        vi = 0.5 * math.sqrt(max(1.0 + m[i, i] - m[j, j] - m[k, k], 0.0))
+        f = 0.25 / vi
+        e = np.empty(4)
+        e[i] = vi
+        e[j] = (m[j, i] + m[i, j]) * f
+        e[k] = (m[k, i] + m[i, k]) * f
+        e[3] = (m[k, j] - m[j, k]) * f
+    e /= math.sqrt(e @ e)
+    return -e if e[3] < 0.0 else e
+
+
+def multiply(eps_a, eps_b) -> np.ndarray:
+    """Composition: ``to_matrix(multiply(a, b)) == to_matrix(a) @ to_matrix(b)`` (Hamilton)."""
+    a = as_unit_quaternion("eps_a", eps_a)
+    b = as_unit_quaternion("eps_b", eps_b)
+    va, wa, vb, wb = a[:3], a[3], b[:3], b[3]
+    v = wa * vb + wb * va + np.cross(va, vb)
+    return np.concatenate([v, [wa * wb - va @ vb]])
+
+
+def inverse(eps) -> np.ndarray:
+    """Inverse rotation (the conjugate): ``to_matrix(inverse(e)) == to_matrix(e).T`` (eq. 10)."""
+    e = as_unit_quaternion("eps", eps)
+    return np.concatenate([-e[:3], e[3:]])
+
+
+def relative(eps_m, eps_s) -> np.ndarray:
+    """Relative orientation of {S} seen from {M}, eqs. (14)-(16) with the errata:
+
+    ``δε̂ = ε_M4 ε̂_S − ε_S4 ε̂_M − [ε̂_M]× ε̂_S``   (eq. 15, expressed in {M})
+    ``δε4 = ε_M4 ε_S4 + ε̂_Mᵀ ε̂_S``               (eq. 16, corrected)
+
+    These are the Euler parameters of ``R_Mᵀ R_S`` (eq. 14). The sign is *not* canonicalised:
+    if the inputs are on opposite hemispheres δε4 < 0; use :func:`canonical` if needed.
+    Returns ``[δε̂, δε4]``.
+    """
+    m = as_unit_quaternion("eps_m", eps_m)
+    s = as_unit_quaternion("eps_s", eps_s)
+    return _relative(m, s)
+
+
+def _relative(m: np.ndarray, s: np.ndarray) -> np.ndarray:
+    vm, wm, vs, ws = m[:3], m[3], s[:3], s[3]
+    d = wm * vs - ws * vm - np.cross(vm, vs)
+    return np.array([d[0], d[1], d[2], wm * ws + vm @ vs])
+
+
+def w_matrix(eps_m, eps_s) -> np.ndarray:
+    """The W matrix of eq. (44): ``d(δε̂)/dt = W (ω_S − ω_M)`` (eq. 43), ω in the base frame.
+
+    ``W = ½ [ ε̂_S ε̂_Mᵀ + (ε_S4 I − [ε̂_S]×)(ε_M4 I − [ε̂_M]×) ]``
+    """
+    m = as_unit_quaternion("eps_m", eps_m)
+    s = as_unit_quaternion("eps_s", eps_s)
+    return _w_matrix(m, s)
+
+
+def _w_matrix(m: np.ndarray, s: np.ndarray) -> np.ndarray:
+    eye = np.eye(3)
+    return 0.5 * (np.outer(s[:3], m[:3]) + (s[3] * eye - skew(s)) @ (m[3] * eye - skew(m)))
+
+
+def rates(eps, omega_base) -> np.ndarray:
+    """Euler-parameter rates ``[ε̂̇, ε̇4]`` for angular velocity ``omega_base`` in {A}:
+
+    ``ε̇4 = −½ ε̂ᵀ ω``   (eq. 12),   ``ε̂̇ = ½ (ε4 I − [ε̂]×) ω``   (eq. 13)
+    """
+    e = as_unit_quaternion("eps", eps)
+    w = as_array("omega_base", omega_base, (3,))
+    v = e[:3]
+    dv = 0.5 * (e[3] * w - np.cross(v, w))
+    return np.array([dv[0], dv[1], dv[2], -0.5 * (v @ w)])
+
+
+def angle(eps) -> float:
+    """Rotation angle in [0, π] of ``eps`` (q and −q give the same angle)."""
+    e = as_unit_quaternion("eps", eps)
+    return 2.0 * math.atan2(float(np.sqrt(e[:3] @ e[:3])), abs(float(e[3])))
