@@ -1,0 +1,155 @@
+"""A serial chain of revolute joints: the robot description (model) and its forward kinematics.
+
+Model/data split (as in pinocchio): :class:`ChainModel` never changes after construction;
+:meth:`ChainModel.compute` returns a :class:`ChainData` holding everything of one configuration
+(all joint frames, the tool pose, the Jacobian) so that a control tick computes FK once.
+
+Every joint ``i`` is described by a fixed transform ``T_parent_joint`` (from the previous joint
+frame, or the base, to joint ``i``'s frame at zero angle) followed by a rotation about the
+joint frame's local z axis by ``q_i + offset_i``. Both the modified DH parameters of Craig
+(the Kraft, see :mod:`teleop_core.kinematics.dh`) and URDF joint origins with ``axis = z``
+(the iiwa) are of this form.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from teleop_core._validate import as_array
+
+__all__ = ["ChainData", "ChainModel", "Joint"]
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One revolute joint about its frame's z axis. Angles in radians, torques in N·m."""
+
+    name: str
+    T_parent_joint: np.ndarray
+    offset_rad: float = 0.0
+    lower_rad: float = -math.pi
+    upper_rad: float = math.pi
+    effort_limit_nm: float = 10.0
+    velocity_limit_rad_per_s: float = 3.0
+    actuated: bool = True
+
+
+@dataclass(frozen=True)
+class ChainData:
+    """Kinematics of one configuration ``q``: all frames in the base frame, tool pose, Jacobian.
+
+    ``R_base_joint[i]``/``p_base_joint[i]`` are joint ``i``'s frame (z = its axis) after the
+    joint rotation; ``J_base`` is the geometric Jacobian ``[v; ω]`` at the tool point (eq. 37).
+    """
+
+    q: np.ndarray
+    R_base_joint: np.ndarray
+    p_base_joint: np.ndarray
+    T_base_tool: np.ndarray
+    J_base: np.ndarray
+
+
+@dataclass(frozen=True)
+class ChainModel:
+    """A fixed-base serial chain; ``T_flange_tool`` places the tool on the last joint frame."""
+
+    name: str
+    joints: tuple[Joint, ...]
+    T_flange_tool: np.ndarray = field(default_factory=lambda: np.eye(4))
+    elbow_joint: int | None = None
+
+    @property
+    def dof(self) -> int:
+        return len(self.joints)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def lower_rad(self) -> np.ndarray:
+        return np.array([j.lower_rad for j in self.joints])
+
+    @property
+    def upper_rad(self) -> np.ndarray:
+        return np.array([j.upper_rad for j in self.joints])
+
+    @property
+    def effort_limit_nm(self) -> np.ndarray:
+        return np.array([j.effort_limit_nm for j in self.joints])
+
+    @property
+    def actuated(self) -> np.ndarray:
+        return np.array([j.actuated for j in self.joints])
+
+    def compute(self, q) -> ChainData:
+        """All frames, the tool pose and the Jacobian at ``q`` (one pass over the chain)."""
+        q = as_array("q", q, (self.dof,))
+        n = self.dof
+        R_all = np.empty((n, 3, 3))
+        p_all = np.empty((n, 3))
+        R = np.eye(3)
+        p = np.zeros(3)
+        for i, joint in enumerate(self.joints):
+            T = joint.T_parent_joint
+            p = p + R @ T[:3, 3]
+            theta = q[i] + joint.offset_rad
+            c, s = math.cos(theta), math.sin(theta)
+            F = T[:3, :3]
+            Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            R = R @ (F @ Rz)
+            R_all[i] = R
+            p_all[i] = p
+        T_tool = self.T_flange_tool
+        p_tool = p + R @ T_tool[:3, 3]
+        T_base_tool = np.eye(4)
+        T_base_tool[:3, :3] = R @ T_tool[:3, :3]
+        T_base_tool[:3, 3] = p_tool
+        z = R_all[:, :, 2]
+        J = np.empty((6, n))
+        J[:3] = np.cross(z, p_tool - p_all).T
+        J[3:] = z.T
+        return ChainData(q, R_all, p_all, T_base_tool, J)
+
+    def fk(self, q) -> np.ndarray:
+        """4×4 pose of the tool frame in the base frame, ``T_base_tool``."""
+        return self.compute(q).T_base_tool
+
+    def link_frames(self, q) -> np.ndarray:
+        """(dof, 4, 4) poses of every joint frame in the base frame (after the joint rotation)."""
+        data = self.compute(q)
+        T = np.zeros((self.dof, 4, 4))
+        T[:, :3, :3] = data.R_base_joint
+        T[:, :3, 3] = data.p_base_joint
+        T[:, 3, 3] = 1.0
+        return T
+
+    def jacobian(self, q) -> np.ndarray:
+        """6×dof geometric Jacobian ``[v; ω]`` in the base frame at the tool point (eq. 37)."""
+        return self.compute(q).J_base
+
+    def elbow_position(self, q) -> np.ndarray:
+        """Position of the elbow (origin of joint ``elbow_joint``'s frame) in the base frame."""
+        return self.compute(q).p_base_joint[self._elbow_index()]
+
+    def elbow_jacobian(self, q) -> np.ndarray:
+        """3×dof positional Jacobian of the elbow point: ``ẋ_elb = J_elb q̇`` (for eq. 28)."""
+        return elbow_jacobian(self.compute(q), self._elbow_index())
+
+    def _elbow_index(self) -> int:
+        if self.elbow_joint is None:
+            raise ValueError(f"{self.name}: the chain has no elbow joint")
+        return self.elbow_joint
+
+
+def elbow_jacobian(data: ChainData, k: int) -> np.ndarray:
+    """Positional Jacobian at the origin of joint frame ``k`` from precomputed ``data``."""
+    n = data.q.shape[0]
+    J = np.zeros((3, n))
+    p = data.p_base_joint[k]
+    z = data.R_base_joint[: k + 1, :, 2]
+    J[:, : k + 1] = np.cross(z, p - data.p_base_joint[: k + 1]).T
+    return J
