@@ -38,8 +38,16 @@ __all__ = [
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
 
+#: Tolerance on ‖RᵀR − I‖ (max entry) and on |det R − 1| accepted by :func:`from_matrix`.
+ROTATION_TOLERANCE = 1e-3
+
+
 def skew(v) -> np.ndarray:
     """Cross-product matrix ``[v]×`` of eq. (11): ``skew(a) @ b == a × b``."""
+    return _skew(as_array("v", v, (3,)))
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
     x, y, z = v[0], v[1], v[2]
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
@@ -65,7 +73,7 @@ def from_axis_angle(axis, theta_rad: float) -> np.ndarray:
     n = float(np.sqrt(k @ k))
     if n < 1e-12:
         raise ValueError("axis: zero vector")
-    half = 0.5 * float(theta_rad)
+    half = 0.5 * float(as_array("theta_rad", theta_rad, ()))
     return np.concatenate([k / n * math.sin(half), [math.cos(half)]])
 
 
@@ -76,7 +84,7 @@ def to_matrix(eps) -> np.ndarray:
     """
     e = as_unit_quaternion("eps", eps)
     v, w = e[:3], e[3]
-    return (w * w - v @ v) * np.eye(3) + 2.0 * np.outer(v, v) + 2.0 * w * skew(v)
+    return (w * w - v @ v) * np.eye(3) + 2.0 * np.outer(v, v) + 2.0 * w * _skew(v)
 
 
 def from_matrix(R) -> np.ndarray:
@@ -84,8 +92,10 @@ def from_matrix(R) -> np.ndarray:
 
     Shepperd's method: of the four candidates ``4ε_i² = 1 ± ...`` the largest is taken as the
     pivot, so that no division by a small number happens (180° rotations included).
+    ``R`` must be a proper rotation to within :data:`ROTATION_TOLERANCE` (single-precision
+    matrices from pybullet pass); a scaled, skewed or reflecting matrix raises ``ValueError``.
     """
-    m = as_array("R", R, (3, 3))
+    m = _as_rotation("R", R)
     tr = m[0, 0] + m[1, 1] + m[2, 2]
     diag = (m[0, 0], m[1, 1], m[2, 2])
     i = int(np.argmax(diag))
@@ -104,6 +114,14 @@ def from_matrix(R) -> np.ndarray:
         e[3] = (m[k, j] - m[j, k]) * f
     e /= math.sqrt(e @ e)
     return -e if e[3] < 0.0 else e
+
+
+def _as_rotation(name: str, value) -> np.ndarray:
+    m = as_array(name, value, (3, 3))
+    err = float(np.max(np.abs(m.T @ m - np.eye(3))))
+    if err > ROTATION_TOLERANCE or abs(float(np.linalg.det(m)) - 1.0) > ROTATION_TOLERANCE:
+        raise ValueError(f"{name}: not a rotation matrix (|RᵀR − I| = {err:.3g})")
+    return m
 
 
 def multiply(eps_a, eps_b) -> np.ndarray:
@@ -154,7 +172,7 @@ def w_matrix(eps_m, eps_s) -> np.ndarray:
 
 def _w_matrix(m: np.ndarray, s: np.ndarray) -> np.ndarray:
     eye = np.eye(3)
-    return 0.5 * (np.outer(s[:3], m[:3]) + (s[3] * eye - skew(s)) @ (m[3] * eye - skew(m)))
+    return 0.5 * (np.outer(s[:3], m[:3]) + (s[3] * eye - _skew(s)) @ (m[3] * eye - _skew(m)))
 
 
 def rates(eps, omega_base) -> np.ndarray:
