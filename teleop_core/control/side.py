@@ -1,0 +1,99 @@
+"""One side's controller per tick: own kinematics, coupling law, limits (eqs. 36a/36b, 28).
+
+:class:`SideController` holds what both sides share (the arm model, the workspace mapping,
+the gains of this side, the limits); :class:`MasterController` and :class:`SlaveController`
+differ only in the law and in what follows it (the master's preload function, the slave's
+redundancy and gravity torques). A tick computes FK and the Jacobian once
+(:meth:`ChainModel.compute`), maps them into the common frame, forms ``e`` and ``ė`` against
+the peer's latest pose, and applies the limits of :mod:`teleop_core.safety.limits`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat
+
+from teleop_core.control.gains import CartesianGains
+from teleop_core.control.laws import euler_param_jacobian
+from teleop_core.control.pose import CouplingError, PoseTwist
+from teleop_core.kinematics.chain import ChainData, ChainModel
+from teleop_core.mapping import WorkspaceMapping
+from teleop_core.safety.limits import TorqueLimit, VelocityLimit, WrenchLimit
+
+__all__ = ["ControlTick", "LimitsConfig", "SideController"]
+
+
+class LimitsConfig(BaseModel):
+    """Limits applied after the law: Cartesian wrench, joint velocity, joint torque."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    max_force_n: PositiveFloat = 60.0
+    max_orientation_torque_nm: PositiveFloat = 20.0
+    velocity_limit_scale: PositiveFloat = 1.0
+    velocity_damping_nm_s_per_rad: float = Field(default=5.0, ge=0.0)
+
+
+@dataclass(frozen=True)
+class ControlTick:
+    """What one side computed this tick (all arrays in the common frame where Cartesian)."""
+
+    tau: np.ndarray
+    tau_law: np.ndarray
+    own: PoseTwist
+    error: CouplingError | None
+    wrench: np.ndarray
+    limits_active: tuple[str, ...]
+
+
+class SideController:
+    """Shared part of both controllers. ``gains`` are this side's (K_pm/K_vm or K_ps/K_vs)."""
+
+    #: +1 for the master (eq. 36a), −1 for the slave (eq. 36b).
+    sign: float = 1.0
+
+    def __init__(
+        self,
+        model: ChainModel,
+        gains: CartesianGains,
+        mapping: WorkspaceMapping | None = None,
+        limits: LimitsConfig | None = None,
+    ) -> None:
+        limits = limits or LimitsConfig()
+        self.model = model
+        self.mapping = mapping or WorkspaceMapping()
+        self.kp, self.kv = gains.kp, gains.kv
+        self._actuated = model.actuated.astype(float)
+        self._torque_limit = TorqueLimit(model.effort_limit_nm * self._actuated)
+        self._wrench_limit = WrenchLimit(limits.max_force_n, limits.max_orientation_torque_nm)
+        v_max = limits.velocity_limit_scale * np.array(
+            [j.velocity_limit_rad_per_s for j in model.joints]
+        )
+        self._velocity_limit = VelocityLimit(v_max, limits.velocity_damping_nm_s_per_rad)
+
+    def own_state(self, q, qd) -> tuple[ChainData, PoseTwist, np.ndarray]:
+        """Kinematics at ``q``, the tool's pose/twist and Jacobian in the common frame."""
+        data = self.model.compute(q)
+        own, J = self.mapping.map_state(data.T_base_tool, data.J_base, np.asarray(qd, float))
+        return data, own, J
+
+    def coupling(self, own: PoseTwist, peer: PoseTwist) -> CouplingError:
+        """``e`` and ``ė`` from the master's to the slave's pose (eqs. 15, 45)."""
+        raise NotImplementedError
+
+    def _law(self, own, J, err: CouplingError, gain_scale: float):
+        wrench = gain_scale * (self.kp * err.e + self.kv * err.e_dot)
+        wrench, w_active = self._wrench_limit.apply(wrench)
+        tau = self.sign * (euler_param_jacobian(J, err.W).T @ wrench)
+        return tau, wrench, w_active
+
+    def _finish(self, tau_law, qd, own, err, wrench, active: list[str]) -> ControlTick:
+        tau, v_active = self._velocity_limit.apply(tau_law, qd)
+        if v_active:
+            active.append("velocity")
+        tau, t_active = self._torque_limit.apply(tau * self._actuated)
+        if t_active:
+            active.append("torque")
+        return ControlTick(tau, tau_law, own, err, wrench, tuple(active))

@@ -1,0 +1,66 @@
+"""The slave's controller: eq. (36b) with the redundancy torque of eq. (28) and gravity.
+
+τ_s = −J_sᵀ (K_ps e + K_vs ė) + τ_s,grav + τ_red,
+τ_red = J_elbᵀ K_pselb (x_elb,des − x_elb) − k_damp q̇_s.
+
+The slave's common frame is its own base frame (identity mapping). ``τ_s,grav`` is an input:
+it comes from the slave's own dynamic model (a real controller's gravity model), which is
+outside teleop_core.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from teleop_core.control.gains import CouplingGains
+from teleop_core.control.laws import redundancy_torque
+from teleop_core.control.pose import CouplingError, PoseTwist, coupling_error
+from teleop_core.control.side import ControlTick, LimitsConfig, SideController
+from teleop_core.kinematics.chain import ChainModel, elbow_jacobian
+
+__all__ = ["SlaveController"]
+
+
+class SlaveController(SideController):
+    """``step(q, qd, peer, tau_grav)`` → :class:`ControlTick`; ``peer`` is the mapped master."""
+
+    sign = -1.0
+
+    def __init__(
+        self,
+        model: ChainModel,
+        gains: CouplingGains,
+        elbow_target_m=None,
+        limits: LimitsConfig | None = None,
+    ) -> None:
+        super().__init__(model, gains.slave, None, limits)
+        self.k_elb = gains.k_elb
+        self.k_damp = gains.joint_damping_nm_s_per_rad
+        self.elbow_target_m = None if elbow_target_m is None else np.asarray(elbow_target_m)
+
+    def coupling(self, own: PoseTwist, peer: PoseTwist) -> CouplingError:
+        return coupling_error(peer, own)
+
+    def redundancy(self, data, qd) -> np.ndarray:
+        """τ_red of eq. (28) at the current configuration."""
+        k = self.model.elbow_joint
+        if k is None or self.elbow_target_m is None:
+            return -self.k_damp * qd
+        x_elb = data.p_base_joint[k]
+        J_elb = elbow_jacobian(data, k)
+        return redundancy_torque(J_elb, self.k_elb, self.elbow_target_m, x_elb, self.k_damp, qd)
+
+    def step(
+        self, q, qd, peer: PoseTwist | None, tau_grav=None, gain_scale: float = 1.0
+    ) -> ControlTick:
+        """One tick. Without a peer only gravity and the redundancy/damping torque act."""
+        qd = np.asarray(qd, dtype=float)
+        data, own, J = self.own_state(q, qd)
+        tau = self.redundancy(data, qd)
+        if tau_grav is not None:
+            tau = tau + tau_grav
+        if peer is None:
+            return self._finish(tau, qd, own, None, np.zeros(6), [])
+        err = self.coupling(own, peer)
+        tau_c, wrench, w_active = self._law(own, J, err, gain_scale)
+        return self._finish(tau + tau_c, qd, own, err, wrench, ["wrench"] if w_active else [])

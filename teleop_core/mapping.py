@@ -1,0 +1,68 @@
+"""Fixed workspace mapping between the master's and the slave's workspaces.
+
+The arms differ in size and mounting, so the master's tool pose is mapped into the *common
+frame* (the slave's base frame) before the coupling error is formed:
+
+    p' = s R_map p + p_offset,     R' = R_map R R_align,
+    v' = s R_map v,                ω' = R_map ω,          J' = diag(s R_map, R_map) J.
+
+``s`` is the position scale, ``R_map`` the rotation from the master base to the slave base,
+``R_align`` the constant rotation from the master's tool frame to the slave's (their tool
+frames differ). Because the master's Jacobian is mapped with the same transform, the master
+feels ``s`` times the coupling force; with ``K_pm = α K_ps`` the operator feels
+``α s F_contact`` at steady state (eq. 31). Clutch and re-indexing build on :meth:`indexed`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from teleop_core import euler_params as ep
+from teleop_core.control.pose import PoseTwist
+
+__all__ = ["WorkspaceMapping"]
+
+
+@dataclass(frozen=True)
+class WorkspaceMapping:
+    """``scale`` (dimensionless), ``R_slave_master`` and ``R_align`` (3×3), ``p_offset_m``."""
+
+    scale: float = 1.0
+    R_slave_master: np.ndarray = field(default_factory=lambda: np.eye(3))
+    p_offset_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    R_align: np.ndarray = field(default_factory=lambda: np.eye(3))
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.scale) and self.scale > 0.0):
+            raise ValueError(f"scale: must be a positive finite number, got {self.scale}")
+
+    def map_pose(self, T_base_tool: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Position and Euler parameters of a master tool pose in the common frame."""
+        R = self.R_slave_master
+        p = self.scale * (R @ T_base_tool[:3, 3]) + self.p_offset_m
+        return p, ep.from_matrix(R @ T_base_tool[:3, :3] @ self.R_align)
+
+    def map_jacobian(self, J_base: np.ndarray) -> np.ndarray:
+        """``diag(s R_map, R_map) J``: the master's Jacobian in the common frame."""
+        R = self.R_slave_master
+        out = np.empty_like(J_base)
+        out[:3] = self.scale * (R @ J_base[:3])
+        out[3:] = R @ J_base[3:]
+        return out
+
+    def map_state(self, T_base_tool, J_base, qd) -> tuple[PoseTwist, np.ndarray]:
+        """The mapped pose and twist (from ``J q̇``) and the mapped Jacobian."""
+        J = self.map_jacobian(J_base)
+        twist = J @ qd
+        p, eps = self.map_pose(T_base_tool)
+        return PoseTwist(p, eps, twist[:3], twist[3:]), J
+
+    def indexed(self, T_master_tool: np.ndarray, T_slave_tool: np.ndarray) -> WorkspaceMapping:
+        """The same scale and base rotation, with offset and alignment chosen so that the
+        master pose ``T_master_tool`` maps exactly onto ``T_slave_tool`` (indexing)."""
+        R = self.R_slave_master
+        R_align = (R @ T_master_tool[:3, :3]).T @ T_slave_tool[:3, :3]
+        p_offset = T_slave_tool[:3, 3] - self.scale * (R @ T_master_tool[:3, 3])
+        return replace(self, p_offset_m=p_offset, R_align=R_align)

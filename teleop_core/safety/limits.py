@@ -1,0 +1,64 @@
+"""Safety limits applied after every control law: Cartesian wrench, joint velocity, torque.
+
+Each limit is a small object with ``apply(...) -> (value, active)``; ``active`` says whether
+it changed anything this tick, so that services can count how often a limit bites.
+Order in a tick (see :class:`teleop_core.control.side.SideController`): the Cartesian
+wrench limit on ``K_p e + K_v ė`` before the Jacobian transpose, then the velocity limit's
+braking torque, then the torque limit last, so that nothing leaves a controller above the
+actuator limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["TorqueLimit", "VelocityLimit", "WrenchLimit"]
+
+
+@dataclass(frozen=True)
+class TorqueLimit:
+    """Clip each joint torque to ``±limit_nm``; a zero limit means "not actuated"."""
+
+    limit_nm: np.ndarray
+
+    def apply(self, tau: np.ndarray) -> tuple[np.ndarray, bool]:
+        out = np.clip(tau, -self.limit_nm, self.limit_nm)
+        return out, bool(np.any(out != tau))
+
+
+@dataclass(frozen=True)
+class WrenchLimit:
+    """Scale the force part of a Cartesian wrench to at most ``max_force_n`` (norm), and the
+    δε̂ part to at most ``max_torque_nm``, keeping directions."""
+
+    max_force_n: float
+    max_torque_nm: float
+
+    def apply(self, wrench: np.ndarray) -> tuple[np.ndarray, bool]:
+        out = wrench
+        active = False
+        for sl, cap in ((slice(0, 3), self.max_force_n), (slice(3, 6), self.max_torque_nm)):
+            n = float(np.sqrt(out[sl] @ out[sl]))
+            if n > cap:
+                if not active:
+                    out = out.copy()
+                out[sl] *= cap / n
+                active = True
+        return out, active
+
+
+@dataclass(frozen=True)
+class VelocityLimit:
+    """Brake joints faster than ``limit_rad_per_s`` with a damping torque on the excess:
+    ``τ_i −= d (q̇_i − clip(q̇_i, ±limit_i))``."""
+
+    limit_rad_per_s: np.ndarray
+    damping_nm_s_per_rad: float
+
+    def apply(self, tau: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, bool]:
+        excess = qd - np.clip(qd, -self.limit_rad_per_s, self.limit_rad_per_s)
+        if not np.any(excess):
+            return tau, False
+        return tau - self.damping_nm_s_per_rad * excess, True
