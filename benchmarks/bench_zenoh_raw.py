@@ -1,0 +1,224 @@
+"""Raw zenoh-python ping-pong RTT between two OS processes on loopback.
+
+No project code is involved: this is the floor that the transport adapter adds to.
+The parent listens on a free TCP port on 127.0.0.1 (multicast scouting off, unique key prefix),
+spawns this file again as an echo peer that connects to it, and measures the round trip
+``put(ping)`` -> peer callback -> ``put(pong)`` -> parent receiver, back-to-back and paced at
+1 kHz, for three ways of receiving a sample in Python:
+
+- ``indirect``: a plain Python callable (zenoh-python runs it on its own Python thread),
+- ``direct``: ``zenoh.handlers.Callback(fn, indirect=False)`` (run on the Zenoh network thread),
+- ``channel``: a ``RingChannel`` handler drained by a blocking ``recv()`` in the caller.
+
+Usage::
+
+    /work/venv/bin/python benchmarks/bench_zenoh_raw.py [--quick]
+
+``run(quick)`` returns a dict of figures (microseconds) for use by other tools.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import socket
+import subprocess
+import sys
+import threading
+import time
+import uuid
+
+import numpy as np
+import zenoh
+from zenoh.handlers import Callback, RingChannel
+
+RECEIVE_MODES = ("indirect", "direct", "channel")
+_TIMEOUT_S = 5.0
+
+
+def free_tcp_port() -> int:
+    """A TCP port on 127.0.0.1 that was free a moment ago."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def open_session(listen: list[str], connect: list[str]) -> zenoh.Session:
+    """A peer session with explicit endpoints and multicast scouting off."""
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps("peer"))
+    conf.insert_json5("listen/endpoints", json.dumps(listen))
+    conf.insert_json5("connect/endpoints", json.dumps(connect))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    return zenoh.open(conf)
+
+
+def _declare_publisher(session: zenoh.Session, key: str) -> zenoh.Publisher:
+    return session.declare_publisher(
+        key,
+        express=True,
+        priority=zenoh.Priority.REAL_TIME,
+        congestion_control=zenoh.CongestionControl.DROP,
+    )
+
+
+def _echo_main(prefix: str, connect: str, mode: str) -> None:
+    """Echo peer: every ping payload is put back unchanged on the pong key."""
+    session = open_session([], [connect])
+    pong = _declare_publisher(session, f"{prefix}/pong")
+
+    def on_ping(sample: zenoh.Sample) -> None:
+        pong.put(sample.payload.to_bytes())
+
+    handler = Callback(on_ping, indirect=False) if mode == "direct" else on_ping
+    sub = session.declare_subscriber(f"{prefix}/ping", handler)
+    print("READY", flush=True)
+    sys.stdin.read()  # run until the parent closes our stdin
+    sub.undeclare()
+    session.close()
+
+
+class _Receiver:
+    """Wait for the pong carrying a given sequence number, in one of RECEIVE_MODES."""
+
+    def __init__(self, session: zenoh.Session, key: str, mode: str) -> None:
+        self._mode = mode
+        self._last = -1
+        self._cond = threading.Condition()
+        if mode == "channel":
+            self._sub = session.declare_subscriber(key, RingChannel(16))
+        else:
+            handler = Callback(self._on, indirect=False) if mode == "direct" else self._on
+            self._sub = session.declare_subscriber(key, handler)
+
+    def _on(self, sample: zenoh.Sample) -> None:
+        seq = int.from_bytes(sample.payload.to_bytes()[:8], "little")
+        with self._cond:
+            self._last = seq
+            self._cond.notify_all()
+
+    def wait_seq(self, seq: int, timeout_s: float) -> bool:
+        if self._mode == "channel":
+            deadline = time.monotonic() + timeout_s
+            while time.monotonic() < deadline:
+                sample = self._sub.recv()
+                if int.from_bytes(sample.payload.to_bytes()[:8], "little") >= seq:
+                    return True
+            return False
+        with self._cond:
+            return self._cond.wait_for(lambda: self._last >= seq, timeout_s)
+
+    def close(self) -> None:
+        self._sub.undeclare()
+
+
+def _wait_matched(pub: zenoh.Publisher, timeout_s: float) -> bool:
+    matched = threading.Event()
+    listener = pub.declare_matching_listener(lambda st: st.matching and matched.set())
+    if pub.matching_status.matching:
+        matched.set()
+    ok = matched.wait(timeout_s)
+    listener.undeclare()
+    return ok
+
+
+def _ping_series(pub, receiver: _Receiver, n: int, start_seq: int, period_s: float) -> np.ndarray:
+    """RTTs in microseconds of n pings; period_s = 0 sends back-to-back."""
+    rtts = np.empty(n)
+    payload = bytearray(64)
+    t_next = time.perf_counter()
+    for i in range(n):
+        if period_s > 0.0:
+            t_next += period_s
+            delay = t_next - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+        seq = start_seq + i
+        payload[:8] = seq.to_bytes(8, "little")
+        t0 = time.perf_counter_ns()
+        pub.put(bytes(payload))
+        if not receiver.wait_seq(seq, _TIMEOUT_S):
+            raise TimeoutError(f"pong {seq} not received within {_TIMEOUT_S} s")
+        rtts[i] = (time.perf_counter_ns() - t0) / 1e3
+    return rtts
+
+
+def _stats(rtts_us: np.ndarray) -> dict[str, float]:
+    return {
+        "n": int(rtts_us.size),
+        "p50_us": float(np.percentile(rtts_us, 50)),
+        "p99_us": float(np.percentile(rtts_us, 99)),
+        "max_us": float(rtts_us.max()),
+    }
+
+
+def _measure_put_cost_us(pub, n: int) -> float:
+    payload = bytes(64)
+    t0 = time.perf_counter_ns()
+    for _ in range(n):
+        pub.put(payload)
+    return (time.perf_counter_ns() - t0) / 1e3 / n
+
+
+def run_mode(mode: str, n: int) -> dict[str, object]:
+    """Spawn an echo peer and measure RTT with the given receive mode."""
+    prefix = f"bench-{uuid.uuid4().hex[:12]}"
+    port = free_tcp_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    session = open_session([endpoint], [])
+    peer = subprocess.Popen(
+        [sys.executable, __file__, "--echo", prefix, endpoint, mode],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        if peer.stdout.readline().strip() != "READY":
+            raise RuntimeError("echo peer did not start")
+        pub = _declare_publisher(session, f"{prefix}/ping")
+        receiver = _Receiver(session, f"{prefix}/pong", mode)
+        if not _wait_matched(pub, _TIMEOUT_S):
+            raise TimeoutError("echo peer's subscriber never matched")
+        _ping_series(pub, receiver, 100, 0, 0.0)  # warm-up
+        b2b = _ping_series(pub, receiver, n, 1_000, 0.0)
+        paced = _ping_series(pub, receiver, n, 1_000 + n, 1e-3)
+        receiver.close()
+        put_us = _measure_put_cost_us(session.declare_publisher(f"{prefix}/sink"), 10_000)
+    finally:
+        peer.stdin.close()
+        peer.wait(timeout=10)
+        session.close()
+    return {"back_to_back": _stats(b2b), "paced_1khz": _stats(paced), "put_us": put_us}
+
+
+def run(quick: bool = True) -> dict[str, object]:
+    """Figures for every receive mode; quick uses 300 round trips per series, else 5000."""
+    n = 300 if quick else 5_000
+    out: dict[str, object] = {"zenoh": zenoh.__version__ if hasattr(zenoh, "__version__") else ""}
+    for mode in RECEIVE_MODES:
+        out[mode] = run_mode(mode, n)
+    return out
+
+
+def _print(results: dict[str, object]) -> None:
+    for mode in RECEIVE_MODES:
+        r = results[mode]
+        for series in ("back_to_back", "paced_1khz"):
+            s = r[series]
+            print(
+                f"{mode:9s} {series:12s} n={s['n']:5d} p50={s['p50_us']:7.1f} us "
+                f"p99={s['p99_us']:7.1f} us max={s['max_us']:8.1f} us"
+            )
+        print(f"{mode:9s} put (no subscriber) {r['put_us']:.2f} us")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 5 and sys.argv[1] == "--echo":
+        _echo_main(sys.argv[2], sys.argv[3], sys.argv[4])
+        sys.exit(0)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="300 round trips per series")
+    parser.add_argument("--json", action="store_true", help="print the result dict as JSON")
+    args = parser.parse_args()
+    res = run(quick=args.quick)
+    print(json.dumps(res, indent=2)) if args.json else _print(res)

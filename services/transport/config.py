@@ -1,0 +1,144 @@
+"""`ZenohConfig`: the topology part of every service's configuration, and its `zenoh.Config`.
+
+Defaults are safe for one machine: peer mode, listening on an ephemeral loopback port only,
+multicast scouting off (nothing is discovered or exposed unless asked for). To join two
+machines or a router, set ``connect`` (and ``listen`` on the side that accepts); see
+docs/transport.md.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from typing import Any, Literal
+
+import zenoh
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from services.transport.keys import validate_chunks
+
+__all__ = ["ENDPOINT_PROTOCOLS", "ZenohConfig", "to_zenoh_config", "validate_endpoint"]
+
+#: Protocols whose address is ``host:port`` (host may be a name, IPv4 or ``[IPv6]``).
+_HOSTPORT_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws")
+#: Protocols whose address is a path.
+_PATH_PROTOCOLS = ("unixsock-stream", "unixpipe")
+ENDPOINT_PROTOCOLS = _HOSTPORT_PROTOCOLS + _PATH_PROTOCOLS
+
+_HOSTPORT = re.compile(r"^(?P<host>\[[0-9a-fA-F:.%\w]+\]|[A-Za-z0-9._-]+):(?P<port>\d{1,5})$")
+
+#: Listen endpoints used when ``listen`` is left unset, per mode.
+DEFAULT_LISTEN: dict[str, list[str]] = {
+    "peer": ["tcp/127.0.0.1:0"],
+    "router": ["tcp/127.0.0.1:7447"],
+    "client": [],
+}
+
+
+def validate_endpoint(endpoint: str) -> str:
+    """Return ``endpoint`` if it reads ``<proto>/<address>[?metadata][#config]``.
+
+    Raises ``ValueError`` saying what is wrong (the pydantic field name is added by the caller).
+    """
+    if not isinstance(endpoint, str) or "/" not in endpoint:
+        raise ValueError(f"endpoint {endpoint!r} is not '<proto>/<address>', e.g. tcp/host:7447")
+    proto, address = endpoint.split("/", 1)
+    address = re.split(r"[?#]", address, maxsplit=1)[0]
+    if proto in _PATH_PROTOCOLS:
+        if not address:
+            raise ValueError(f"endpoint {endpoint!r}: empty path")
+        return endpoint
+    if proto not in _HOSTPORT_PROTOCOLS:
+        raise ValueError(
+            f"endpoint {endpoint!r}: unknown protocol {proto!r}, expected one of "
+            f"{', '.join(ENDPOINT_PROTOCOLS)}"
+        )
+    match = _HOSTPORT.match(address)
+    if match is None:
+        raise ValueError(f"endpoint {endpoint!r}: address is not host:port")
+    if int(match["port"]) > 65535:
+        raise ValueError(f"endpoint {endpoint!r}: port out of range")
+    return endpoint
+
+
+def _insert(conf: zenoh.Config, key: str, value: Any) -> None:
+    try:
+        text = json.dumps(value)
+    except TypeError as exc:
+        raise ValueError(f"json5_overrides[{key!r}]: value is not JSON ({exc})") from None
+    try:
+        conf.insert_json5(key, text)
+    except zenoh.ZError as exc:
+        raise ValueError(f"json5_overrides[{key!r}]: zenoh rejected {value!r}: {exc}") from None
+
+
+class ZenohConfig(BaseModel):
+    """How a service joins the Zenoh network, and where its keys live.
+
+    ``listen=None`` means the per-mode default (:data:`DEFAULT_LISTEN`): an ephemeral loopback
+    port for a peer (other peers reach it through gossip), 127.0.0.1:7447 for a router.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    mode: Literal["peer", "client", "router"] = "peer"
+    listen: list[str] | None = None
+    connect: list[str] = Field(default_factory=list)
+    multicast_scouting: bool = False
+    gossip_scouting: bool = True
+    prefix: str = "teleop"
+    cell: str = "cell0"
+    json5_overrides: dict[str, Any] = Field(default_factory=dict)
+
+    @field_validator("listen", "connect")
+    @classmethod
+    def _endpoints(cls, value: list[str] | None) -> list[str] | None:
+        for endpoint in value or []:
+            validate_endpoint(endpoint)
+        return value
+
+    @field_validator("prefix")
+    @classmethod
+    def _prefix(cls, value: str) -> str:
+        return validate_chunks("prefix", value)
+
+    @field_validator("cell")
+    @classmethod
+    def _cell(cls, value: str) -> str:
+        return validate_chunks("cell", value, single=True)
+
+    @field_validator("json5_overrides")
+    @classmethod
+    def _overrides(cls, value: dict[str, Any]) -> dict[str, Any]:
+        probe = zenoh.Config()  # zenoh itself checks the keys and the value types
+        for key, item in value.items():
+            if not key or key.startswith("/") or key.endswith("/"):
+                raise ValueError(f"override key {key!r} must be a path like 'transport/link/tx'")
+            _insert(probe, key, item)
+        return value
+
+    @model_validator(mode="after")
+    def _client_does_not_listen(self) -> ZenohConfig:
+        if self.mode == "client" and self.listen:
+            raise ValueError("listen: a client does not listen; use mode='peer' or 'router'")
+        if self.mode == "client" and not self.connect and not self.multicast_scouting:
+            raise ValueError("connect: a client needs a router to connect to (or scouting)")
+        return self
+
+    @property
+    def effective_listen(self) -> list[str]:
+        """The listen endpoints that will be configured."""
+        return list(DEFAULT_LISTEN[self.mode] if self.listen is None else self.listen)
+
+
+def to_zenoh_config(cfg: ZenohConfig) -> zenoh.Config:
+    """Build the `zenoh.Config` (zenoh 1.x keys) for ``cfg``; overrides are applied last."""
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps(cfg.mode))
+    conf.insert_json5("listen/endpoints", json.dumps(cfg.effective_listen))
+    conf.insert_json5("connect/endpoints", json.dumps(cfg.connect))
+    conf.insert_json5("scouting/multicast/enabled", json.dumps(cfg.multicast_scouting))
+    conf.insert_json5("scouting/gossip/enabled", json.dumps(cfg.gossip_scouting))
+    for key, value in cfg.json5_overrides.items():
+        _insert(conf, key, value)
+    return conf
