@@ -200,3 +200,14 @@ def test_bad_peer_pose_raises_naming_the_field():
         PoseTwist.checked(np.zeros(3), [0, 0, 0, 2.0], np.zeros(3), np.zeros(3))
     with pytest.raises(ValueError, match="linear_m_per_s: contains non-finite"):
         PoseTwist.checked(np.zeros(3), ep.IDENTITY, [0, np.inf, 0], np.zeros(3))
+
+
+def test_fast_relative_and_w_equal_the_reference_functions():
+    from teleop_core.control.pose import relative_and_w
+
+    for _ in range(100):
+        m = Rotation.random(random_state=RNG).as_quat()
+        s = Rotation.random(random_state=RNG).as_quat()
+        d, W = relative_and_w(m, s)
+        np.testing.assert_allclose(d, ep.relative(m, s), atol=1e-15)
+        np.testing.assert_allclose(W, ep.w_matrix(m, s), atol=1e-15)

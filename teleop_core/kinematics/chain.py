@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from teleop_core._linalg import cross_rows
 from teleop_core._validate import as_array
 
 __all__ = ["ChainData", "ChainModel", "Joint"]
@@ -60,6 +61,12 @@ class ChainModel:
     joints: tuple[Joint, ...]
     T_flange_tool: np.ndarray = field(default_factory=lambda: np.eye(4))
     elbow_joint: int | None = None
+    _fixed: np.ndarray = field(init=False, repr=False, compare=False)
+    _offsets: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_fixed", np.array([j.T_parent_joint for j in self.joints]))
+        object.__setattr__(self, "_offsets", np.array([j.offset_rad for j in self.joints]))
 
     @property
     def dof(self) -> int:
@@ -86,33 +93,35 @@ class ChainModel:
         return np.array([j.actuated for j in self.joints])
 
     def compute(self, q) -> ChainData:
-        """All frames, the tool pose and the Jacobian at ``q`` (one pass over the chain)."""
+        """All frames, the tool pose and the Jacobian at ``q`` (one pass over the chain).
+
+        The joint-local transforms ``T_parent_joint RotZ(θ_i)`` are built for all joints in one
+        batched product; only the chain composition itself is sequential.
+        """
         q = as_array("q", q, (self.dof,))
         n = self.dof
-        R_all = np.empty((n, 3, 3))
-        p_all = np.empty((n, 3))
-        R = np.eye(3)
-        p = np.zeros(3)
-        for i, joint in enumerate(self.joints):
-            T = joint.T_parent_joint
-            p = p + R @ T[:3, 3]
-            theta = q[i] + joint.offset_rad
-            c, s = math.cos(theta), math.sin(theta)
-            F = T[:3, :3]
-            Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            R = R @ (F @ Rz)
-            R_all[i] = R
-            p_all[i] = p
-        T_tool = self.T_flange_tool
-        p_tool = p + R @ T_tool[:3, 3]
-        T_base_tool = np.eye(4)
-        T_base_tool[:3, :3] = R @ T_tool[:3, :3]
-        T_base_tool[:3, 3] = p_tool
-        z = R_all[:, :, 2]
+        theta = q + self._offsets
+        c, s = np.cos(theta), np.sin(theta)
+        Rz = np.zeros((n, 4, 4))
+        Rz[:, 0, 0] = c
+        Rz[:, 0, 1] = -s
+        Rz[:, 1, 0] = s
+        Rz[:, 1, 1] = c
+        Rz[:, 2, 2] = 1.0
+        Rz[:, 3, 3] = 1.0
+        local = self._fixed @ Rz
+        frames = np.empty((n, 4, 4))
+        T = local[0]
+        frames[0] = T
+        for i in range(1, n):
+            T = T @ local[i]
+            frames[i] = T
+        T_base_tool = T @ self.T_flange_tool
+        p_all = frames[:, :3, 3]
         J = np.empty((6, n))
-        J[:3] = np.cross(z, p_tool - p_all).T
-        J[3:] = z.T
-        return ChainData(q, R_all, p_all, T_base_tool, J)
+        J[:3] = cross_rows(frames[:, :3, 2], T_base_tool[:3, 3] - p_all).T
+        J[3:] = frames[:, :3, 2].T
+        return ChainData(q, frames[:, :3, :3], p_all, T_base_tool, J)
 
     def fk(self, q) -> np.ndarray:
         """4×4 pose of the tool frame in the base frame, ``T_base_tool``."""
@@ -151,5 +160,5 @@ def elbow_jacobian(data: ChainData, k: int) -> np.ndarray:
     J = np.zeros((3, n))
     p = data.p_base_joint[k]
     z = data.R_base_joint[: k + 1, :, 2]
-    J[:, : k + 1] = np.cross(z, p - data.p_base_joint[: k + 1]).T
+    J[:, : k + 1] = cross_rows(z, p - data.p_base_joint[: k + 1]).T
     return J

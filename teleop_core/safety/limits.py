@@ -25,7 +25,7 @@ class TorqueLimit:
 
     def apply(self, tau: np.ndarray) -> tuple[np.ndarray, bool]:
         out = np.clip(tau, -self.limit_nm, self.limit_nm)
-        return out, bool(np.any(out != tau))
+        return out, bool((out != tau).any())
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,6 @@ class VelocityLimit:
 
     def apply(self, tau: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, bool]:
         excess = qd - np.clip(qd, -self.limit_rad_per_s, self.limit_rad_per_s)
-        if not np.any(excess):
+        if not excess.any():
             return tau, False
         return tau - self.damping_nm_s_per_rad * excess, True
