@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from teleop_core.control.pose import CouplingError, PoseTwist, coupling_error
+from teleop_core.control.pose import PoseTwist
 from teleop_core.control.side import ControlTick, SideController
 
 __all__ = ["MasterController"]
@@ -23,9 +23,6 @@ class MasterController(SideController):
     def __init__(self, *args, preload=None, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.preload = preload
-
-    def coupling(self, own: PoseTwist, peer: PoseTwist) -> CouplingError:
-        return coupling_error(own, peer)
 
     def step(self, q, qd, peer: PoseTwist | None, gain_scale: float = 1.0) -> ControlTick:
         """One tick. Without a peer (or with ``gain_scale == 0``) the master is left free."""

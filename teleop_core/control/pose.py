@@ -38,12 +38,20 @@ class PoseTwist:
 
 @dataclass(frozen=True)
 class CouplingError:
-    """``e = [Δx; δε̂]`` and ``ė = [Δẋ; W(ω_s − ω_m)]`` (eq. 45), with W (eq. 44) and δε4."""
+    """``e = [Δx; δε̂]`` and ``ė = [Δẋ; W(ω_s − ω_m)]`` (eq. 45), with W (eq. 44) and δε4.
+
+    ``G_m``/``G_s`` map each side's angular velocity into the rate of the orientation error
+    (``ė_o = G_s ω_s − G_m ω_m``); both are W for Euler parameters (eq. 43). The Euler-angle
+    variant kept for comparison (:mod:`teleop_core.control.euler_angle`) has two different
+    inverse rate matrices there, and no W (``nan``).
+    """
 
     e: np.ndarray
     e_dot: np.ndarray
     W: np.ndarray
     delta_eps4: float
+    G_m: np.ndarray
+    G_s: np.ndarray
 
 
 def coupling_error(master: PoseTwist, slave: PoseTwist) -> CouplingError:
@@ -64,7 +72,7 @@ def coupling_error(master: PoseTwist, slave: PoseTwist) -> CouplingError:
     e_dot = np.empty(6)
     e_dot[:3] = slave.linear_m_per_s - master.linear_m_per_s
     e_dot[3:] = W @ (slave.angular_rad_per_s - master.angular_rad_per_s)
-    return CouplingError(e, e_dot, W, float(d[3]))
+    return CouplingError(e, e_dot, W, float(d[3]), W, W)
 
 
 def relative_and_w(eps_m: np.ndarray, eps_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, PositiveFloat
 
 from teleop_core.control.gains import CartesianGains
 from teleop_core.control.laws import euler_param_jacobian
-from teleop_core.control.pose import CouplingError, PoseTwist
+from teleop_core.control.pose import CouplingError, PoseTwist, coupling_error
 from teleop_core.kinematics.chain import ChainData, ChainModel
 from teleop_core.mapping import WorkspaceMapping
 from teleop_core.safety.limits import TorqueLimit, VelocityLimit, WrenchLimit
@@ -60,8 +60,10 @@ class SideController:
         gains: CartesianGains,
         mapping: WorkspaceMapping | None = None,
         limits: LimitsConfig | None = None,
+        orientation=coupling_error,
     ) -> None:
         limits = limits or LimitsConfig()
+        self.orientation = orientation
         self.model = model
         self.mapping = mapping or WorkspaceMapping()
         self.kp, self.kv = gains.kp, gains.kv
@@ -81,12 +83,14 @@ class SideController:
 
     def coupling(self, own: PoseTwist, peer: PoseTwist) -> CouplingError:
         """``e`` and ``ė`` from the master's to the slave's pose (eqs. 15, 45)."""
-        raise NotImplementedError
+        master, slave = (own, peer) if self.sign > 0 else (peer, own)
+        return self.orientation(master, slave)
 
     def _law(self, own, J, err: CouplingError, gain_scale: float):
         wrench = gain_scale * (self.kp * err.e + self.kv * err.e_dot)
         wrench, w_active = self._wrench_limit.apply(wrench)
-        tau = self.sign * (euler_param_jacobian(J, err.W).T @ wrench)
+        G = err.G_m if self.sign > 0 else err.G_s
+        tau = self.sign * (euler_param_jacobian(J, G).T @ wrench)
         return tau, wrench, w_active
 
     def _finish(self, tau_law, qd, own, err, wrench, active: list[str]) -> ControlTick:

@@ -14,7 +14,7 @@ import numpy as np
 
 from teleop_core.control.gains import CouplingGains
 from teleop_core.control.laws import redundancy_torque
-from teleop_core.control.pose import CouplingError, PoseTwist, coupling_error
+from teleop_core.control.pose import PoseTwist, coupling_error
 from teleop_core.control.side import ControlTick, LimitsConfig, SideController
 from teleop_core.kinematics.chain import ChainModel, elbow_jacobian
 
@@ -32,14 +32,12 @@ class SlaveController(SideController):
         gains: CouplingGains,
         elbow_target_m=None,
         limits: LimitsConfig | None = None,
+        orientation=coupling_error,
     ) -> None:
-        super().__init__(model, gains.slave, None, limits)
+        super().__init__(model, gains.slave, None, limits, orientation)
         self.k_elb = gains.k_elb
         self.k_damp = gains.joint_damping_nm_s_per_rad
         self.elbow_target_m = None if elbow_target_m is None else np.asarray(elbow_target_m)
-
-    def coupling(self, own: PoseTwist, peer: PoseTwist) -> CouplingError:
-        return coupling_error(peer, own)
 
     def redundancy(self, data, qd) -> np.ndarray:
         """τ_red of eq. (28) at the current configuration."""

@@ -19,11 +19,16 @@ __all__ = ["TorqueLimit", "VelocityLimit", "WrenchLimit"]
 
 @dataclass(frozen=True)
 class TorqueLimit:
-    """Clip each joint torque to ``±limit_nm``; a zero limit means "not actuated"."""
+    """Clip each joint torque to ``±limit_nm``; a zero limit means "not actuated".
+
+    A non-finite torque never reaches an arm: the whole command is replaced by zeros.
+    """
 
     limit_nm: np.ndarray
 
     def apply(self, tau: np.ndarray) -> tuple[np.ndarray, bool]:
+        if not np.isfinite(tau).all():
+            return np.zeros_like(tau), True
         out = np.clip(tau, -self.limit_nm, self.limit_nm)
         return out, bool((out != tau).any())
 

@@ -1,0 +1,171 @@
+"""Scripted operators: what the simulated hand wants, tick by tick (named scenarios).
+
+A scenario is a sequence of :class:`Segment` s. Targets are written in the **common frame**
+(the slave's workspace, where the wall is) as offsets from the start pose: an operator script
+says "move 12 cm toward the wall and push", whatever the master's size. The master site maps
+them back into the master's workspace (``WorkspaceMapping.unmap_pose``) before the hand model
+(eq. 48) pulls the master's handle toward them.
+
+Each segment moves from where the previous one ended to ``to_offset_m``/``to_rotvec_rad``
+with a minimum-jerk profile, optionally adds a circle (``orbit_radius_m`` in the plane
+spanned by ``orbit_axes``) with a smooth envelope, and labels its ticks with ``phase``:
+``free`` (tracking metrics), ``approach``, ``hold`` (steady contact: force-reflection
+metric), ``release`` (the hand has let go: the Lyapunov check), ``settle``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["SCENARIOS", "OperatorTarget", "Scenario", "Segment", "get_scenario"]
+
+PHASES = ("free", "approach", "hold", "release", "settle")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One piece of an operator script (durations in s, offsets in m and rad, common frame)."""
+
+    duration_s: float
+    to_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    to_rotvec_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    grip: float = 1.0
+    phase: str = "free"
+    orbit_radius_m: float = 0.0
+    orbit_hz: float = 0.0
+    orbit_axes: tuple[int, int] = (1, 2)
+
+    def __post_init__(self) -> None:
+        if not self.duration_s > 0.0:
+            raise ValueError(f"duration_s: must be > 0, got {self.duration_s}")
+        if self.phase not in PHASES:
+            raise ValueError(f"phase: must be one of {PHASES}, got {self.phase!r}")
+        if not 0.0 <= self.grip <= 1.0:
+            raise ValueError(f"grip: must be in [0, 1], got {self.grip}")
+
+
+@dataclass(frozen=True)
+class OperatorTarget:
+    """The hand's target at one instant: offsets from the start pose in the common frame."""
+
+    offset_m: np.ndarray
+    rotvec_rad: np.ndarray
+    grip: float
+    phase: str
+
+
+def _min_jerk(tau: float) -> float:
+    return tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named operator script; ``target(t_s)`` is deterministic and pure."""
+
+    name: str
+    description: str
+    segments: tuple[Segment, ...]
+
+    @property
+    def duration_s(self) -> float:
+        return sum(s.duration_s for s in self.segments)
+
+    def ticks(self, period_s: float) -> int:
+        return round(self.duration_s / period_s)
+
+    def target(self, t_s: float) -> OperatorTarget:
+        start_p, start_r = np.zeros(3), np.zeros(3)
+        t0 = 0.0
+        for seg in self.segments:
+            end_p, end_r = np.array(seg.to_offset_m), np.array(seg.to_rotvec_rad)
+            if t_s < t0 + seg.duration_s or seg is self.segments[-1]:
+                tau = min(max((t_s - t0) / seg.duration_s, 0.0), 1.0)
+                s = _min_jerk(tau)
+                p = start_p + s * (end_p - start_p)
+                if seg.orbit_radius_m > 0.0:
+                    p = p + _orbit(seg, t_s - t0, tau)
+                r = start_r + s * (end_r - start_r)
+                return OperatorTarget(p, r, seg.grip, seg.phase)
+            start_p, start_r, t0 = end_p, end_r, t0 + seg.duration_s
+        raise AssertionError("unreachable")
+
+    def phases(self, period_s: float) -> np.ndarray:
+        """The phase label of every tick (array of str)."""
+        return np.array([self.target(k * period_s).phase for k in range(self.ticks(period_s))])
+
+
+def _orbit(seg: Segment, t_s: float, tau: float) -> np.ndarray:
+    """A circle that starts and ends at the centre: envelope sin²(πτ) times a rotating vector."""
+    env = math.sin(math.pi * tau) ** 2
+    w = 2.0 * math.pi * seg.orbit_hz * t_s
+    out = np.zeros(3)
+    out[seg.orbit_axes[0]] = seg.orbit_radius_m * env * math.sin(w)
+    out[seg.orbit_axes[1]] = seg.orbit_radius_m * env * (1.0 - math.cos(w))
+    return out
+
+
+#: Distance (m, common frame, +x) from the start pose to the wall is set by the slave site's
+#: environment; the scripts push this far so that the hand spring is loaded in contact.
+PUSH_M = 0.19
+
+_FREE = (
+    Segment(1.0, phase="settle"),
+    Segment(6.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), orbit_radius_m=0.075, orbit_hz=0.33),
+    Segment(2.0, (0.03, 0.04, -0.03), (0.15, -0.2, 0.25)),
+    Segment(2.0, (-0.03, -0.04, 0.03), (-0.2, 0.15, -0.2)),
+    Segment(1.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+)
+_CONTACT = (
+    Segment(1.0, phase="settle"),
+    Segment(2.5, (PUSH_M, 0.0, 0.0), phase="approach"),
+    Segment(1.0, (PUSH_M, 0.0, 0.0), phase="approach"),
+    Segment(2.5, (PUSH_M, 0.0, 0.0), phase="hold"),
+)
+_RELEASE = (
+    Segment(1.0, phase="settle"),
+    Segment(1.5, (0.06, 0.05, 0.0), (0.0, 0.2, 0.0)),
+    Segment(0.4, (0.10, 0.08, 0.02), (0.0, 0.3, 0.0), phase="free"),
+    Segment(3.0, (0.10, 0.08, 0.02), (0.0, 0.3, 0.0), grip=0.0, phase="release"),
+)
+
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in (
+        Scenario("free_space", "free-space moves with orientation changes (~0.1 m/s)", _FREE),
+        Scenario("wall_contact", "move to the wall, push and hold", _CONTACT),
+        Scenario("release", "move, then let go while moving: the system comes to rest", _RELEASE),
+        Scenario(
+            "fig1_rotation",
+            "rotation about x starting at the identity (the paper's Fig. 1)",
+            (
+                Segment(0.5, phase="settle"),
+                Segment(2.0, (0.0, 0.0, 0.0), (0.5, 0.0, 0.0)),
+                Segment(2.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+            ),
+        ),
+        Scenario(
+            "demo",
+            "free space, contact with the wall and holding, then letting go (~10 s)",
+            (
+                Segment(0.5, phase="settle"),
+                Segment(3.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), orbit_radius_m=0.06,
+                        orbit_hz=0.33),
+                Segment(2.0, (PUSH_M, 0.0, 0.0), phase="approach"),
+                Segment(0.5, (PUSH_M, 0.0, 0.0), phase="approach"),
+                Segment(2.0, (PUSH_M, 0.0, 0.0), phase="hold"),
+                Segment(2.0, (PUSH_M, 0.0, 0.0), grip=0.0, phase="release"),
+            ),
+        ),
+    )
+}
+
+
+def get_scenario(name: str) -> Scenario:
+    """The scenario called ``name``; ``ValueError`` listing the known names otherwise."""
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise ValueError(f"scenario: unknown {name!r}; known: {sorted(SCENARIOS)}") from None
