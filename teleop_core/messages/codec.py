@@ -1,0 +1,136 @@
+"""``encode(msg) -> bytes`` and ``decode(buf) -> msg``: the public codec.
+
+``decode`` validates everything (length, magic, version, type, header, array lengths,
+finiteness, sanity bounds, unit quaternion, enum values) and raises :class:`DecodeError`
+with a machine-readable ``reason`` (``errors.DECODE_REASONS``). Nothing else escapes it,
+whatever the input. Checks run in the order given in docs/protocol.md and the first failure
+is reported.
+
+``encode`` trusts the model's values (the constructor validated them) and only refuses what
+cannot be represented on the wire (``ValueError``): a receiver validates everything anyway.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Callable
+
+from teleop_core.messages.binary import (
+    decode_joint_state,
+    decode_peer_pose,
+    decode_torque_command,
+    encode_joint_state,
+    encode_peer_pose,
+    encode_torque_command,
+)
+from teleop_core.messages.errors import DecodeError, MessageValueError
+from teleop_core.messages.header import SUPPORTED_VERSIONS, MessageBase
+from teleop_core.messages.json_body import decode_json_body, encode_json_body
+from teleop_core.messages.layout import (
+    HEADER_SIZE,
+    MAGIC,
+    MAX_MESSAGE_BYTES,
+    TYPE_JOINT_STATE,
+    TYPE_LOOP_STATS,
+    TYPE_PEER_POSE,
+    TYPE_STATUS,
+    TYPE_TORQUE_COMMAND,
+)
+from teleop_core.messages.limits import DEFAULT_LIMITS, SanityLimits
+from teleop_core.messages.reports import LoopStats, Status
+from teleop_core.messages.schemas import JointState, PeerPose, TorqueCommand
+from teleop_core.messages.wire_header import read_header
+
+__all__ = ["MESSAGE_TYPES", "decode", "encode"]
+
+#: Wire type id → message class.
+MESSAGE_TYPES: dict[int, type[MessageBase]] = {
+    TYPE_JOINT_STATE: JointState,
+    TYPE_TORQUE_COMMAND: TorqueCommand,
+    TYPE_PEER_POSE: PeerPose,
+    TYPE_STATUS: Status,
+    TYPE_LOOP_STATS: LoopStats,
+}
+
+_ENCODERS: dict[type, Callable[[MessageBase], bytes]] = {
+    JointState: encode_joint_state,
+    TorqueCommand: encode_torque_command,
+    PeerPose: encode_peer_pose,
+    Status: lambda m: encode_json_body(m, TYPE_STATUS),
+    LoopStats: lambda m: encode_json_body(m, TYPE_LOOP_STATS),
+}
+
+_DECODERS: dict[int, Callable[[bytes, dict, SanityLimits], MessageBase]] = {
+    TYPE_JOINT_STATE: decode_joint_state,
+    TYPE_TORQUE_COMMAND: decode_torque_command,
+    TYPE_PEER_POSE: decode_peer_pose,
+    TYPE_STATUS: lambda b, h, lim: decode_json_body(b, h, Status, lim),
+    TYPE_LOOP_STATS: lambda b, h, lim: decode_json_body(b, h, LoopStats, lim),
+}
+
+for _type_id, _cls in MESSAGE_TYPES.items():
+    assert _cls.TYPE_ID == _type_id, _cls
+
+
+def encode(msg: MessageBase) -> bytes:
+    """The wire bytes of ``msg`` (docs/protocol.md). ``ValueError`` if not representable."""
+    encoder = _ENCODERS.get(type(msg))
+    if encoder is None:
+        raise TypeError(f"not a message type: {type(msg).__name__}")
+    try:
+        return encoder(msg)
+    except struct.error as exc:
+        raise ValueError(f"{type(msg).__name__}: field out of its wire range ({exc})") from None
+
+
+def decode(
+    buf: bytes | bytearray | memoryview,
+    expected_type: type[MessageBase] | tuple[type[MessageBase], ...] | None = None,
+    *,
+    limits: SanityLimits = DEFAULT_LIMITS,
+) -> MessageBase:
+    """Decode and fully validate one message; raise :class:`DecodeError` on any problem.
+
+    ``expected_type`` (a class or tuple of classes) turns any other type into
+    ``wrong_type``. ``limits`` sets the sanity bounds. Returned vectors are read-only
+    views of an immutable copy of ``buf``: later changes to ``buf`` do not affect them.
+    """
+    try:
+        return _decode(buf, expected_type, limits)
+    except DecodeError:
+        raise
+    except MessageValueError as exc:
+        raise DecodeError(exc.reason, str(exc)) from None
+    except Exception as exc:  # whatever the bytes, only DecodeError leaves decode
+        raise DecodeError("undecodable", f"{type(exc).__name__}: {exc}") from None
+
+
+def _decode(buf, expected_type, limits: SanityLimits) -> MessageBase:
+    if type(buf) is not bytes:
+        if not isinstance(buf, bytes | bytearray | memoryview):
+            raise DecodeError("undecodable", f"not a bytes-like object: {type(buf).__name__}")
+        if isinstance(buf, memoryview) and buf.nbytes > MAX_MESSAGE_BYTES:
+            raise DecodeError("undecodable", f"longer than {MAX_MESSAGE_BYTES} bytes")
+        buf = bytes(buf)
+    n = len(buf)
+    if n > MAX_MESSAGE_BYTES:
+        raise DecodeError("undecodable", f"longer than {MAX_MESSAGE_BYTES} bytes")
+    if n < 4 or buf[:2] != MAGIC:
+        raise DecodeError("undecodable", "bad magic or shorter than 4 bytes")
+    if buf[2] not in SUPPORTED_VERSIONS:
+        raise DecodeError("wrong_version", f"schema version {buf[2]}")
+    type_id = buf[3]
+    cls = MESSAGE_TYPES.get(type_id)
+    if cls is None:
+        raise DecodeError("wrong_type", f"unknown type id {type_id}")
+    if expected_type is not None and not _is_expected(cls, expected_type):
+        raise DecodeError("wrong_type", f"got {cls.__name__}")
+    if n < HEADER_SIZE:
+        raise DecodeError("undecodable", f"{n} bytes is shorter than the header")
+    return _DECODERS[type_id](buf, read_header(buf), limits)
+
+
+def _is_expected(cls: type, expected_type) -> bool:
+    if isinstance(expected_type, tuple):
+        return cls in expected_type
+    return cls is expected_type

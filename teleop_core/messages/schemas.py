@@ -1,0 +1,178 @@
+"""The three hot-path messages: JointState, TorqueCommand and PeerPose (DESIGN "One control tick").
+
+Each is a frozen pydantic model: construct it with keyword arguments and it is validated
+(shapes, finiteness, sanity bounds, unit quaternion) by the same checks the decoder applies.
+Vectors come back as read-only ``<f8`` numpy arrays. Units are in the field names; wrenches
+are ``[force (N); torque (N·m)]`` in the arm's base frame; twists ``[v; ω]`` with ω in the
+base frame; quaternions scalar-last ``[ε1, ε2, ε3, ε4]`` (not normalised here: receivers
+normalise with ``_validate.as_unit_quaternion`` before use).
+
+Pass other sanity bounds with ``Model.model_validate(data, context={"limits": limits})``.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from typing import ClassVar
+
+import numpy as np
+from pydantic import Field, ValidationInfo, field_validator, model_validator
+
+from teleop_core.messages.checks import (
+    Segments,
+    check_block,
+    check_dof,
+    check_flags,
+    check_unit_quaternion,
+)
+from teleop_core.messages.errors import MessageValueError
+from teleop_core.messages.fields import F8, FloatVector, Vector3, Vector4, Vector6
+from teleop_core.messages.header import MAX_SEQ, MAX_STAMP_NS, MessageBase
+from teleop_core.messages.limits import DEFAULT_LIMITS, SanityLimits
+from teleop_core.messages.safety_state import SafetyState
+from teleop_core.messages.wire_enums import JointStateFlags, PeerCommand, TorqueMode, all_bits
+
+__all__ = ["JointState", "PeerPose", "TorqueCommand"]
+
+_ZERO6 = np.zeros(6, dtype=F8)
+_ZERO6.flags.writeable = False
+
+JOINT_STATE_FLAG_BITS = all_bits(JointStateFlags)
+PEER_COMMAND_BITS = all_bits(PeerCommand)
+
+#: Float block of a PeerPose, in wire order.
+PEER_POSE_SEGMENTS: Segments = (
+    ("position_m", 0, 3),
+    ("eps", 3, 7),
+    ("linear_velocity_m_per_s", 7, 10),
+    ("angular_velocity_rad_per_s", 10, 13),
+    ("wrench", 13, 19),
+)
+
+
+@cache
+def joint_state_segments(dof: int) -> Segments:
+    """Float block of a JointState with ``dof`` joints, in wire order."""
+    return (("q", 0, dof), ("qd", dof, 2 * dof), ("wrench", 2 * dof, 2 * dof + 6))
+
+
+@cache
+def torque_command_segments(dof: int) -> Segments:
+    """Float block of a TorqueCommand with ``dof`` joints."""
+    return (("tau", 0, dof),)
+
+
+def _limits(info: ValidationInfo) -> SanityLimits:
+    context = info.context
+    if context and "limits" in context:
+        return context["limits"]
+    return DEFAULT_LIMITS
+
+
+class JointState(MessageBase):
+    """hw → controller, every tick: joint positions and velocities and the wrist wrench."""
+
+    TYPE_ID: ClassVar[int] = 1
+
+    #: Joint positions (rad), one per joint, 1..16 joints.
+    q: FloatVector
+    #: Joint velocities (rad/s), same length as ``q``.
+    qd: FloatVector
+    #: Measured wrist wrench [fx, fy, fz, tx, ty, tz] (N, N·m), base frame; zeros if none.
+    wrench: Vector6 = Field(default=_ZERO6)
+    flags: JointStateFlags = JointStateFlags.NONE
+
+    @field_validator("flags")
+    @classmethod
+    def _flag_bits(cls, value: JointStateFlags) -> JointStateFlags:
+        check_flags("flags", int(value), JOINT_STATE_FLAG_BITS)
+        return value
+
+    @model_validator(mode="after")
+    def _values(self, info: ValidationInfo) -> JointState:
+        dof = self.q.shape[0]
+        check_dof("q", dof)
+        if self.qd.shape != (dof,):
+            raise ValueError(f"qd: expected length {dof} (as q), got {self.qd.shape[0]}")
+        block = np.concatenate((self.q, self.qd, self.wrench))
+        check_block(block, _limits(info).joint_state_bounds(dof), joint_state_segments(dof))
+        return self
+
+    @property
+    def dof(self) -> int:
+        return int(self.q.shape[0])
+
+
+class TorqueCommand(MessageBase):
+    """controller → hw, every tick: joint torques and what the hardware must do with them."""
+
+    TYPE_ID: ClassVar[int] = 2
+
+    #: Joint torques (N·m), one per joint, 1..16 joints; ignored unless mode is TORQUE.
+    tau: FloatVector
+    mode: TorqueMode
+
+    @model_validator(mode="after")
+    def _values(self, info: ValidationInfo) -> TorqueCommand:
+        dof = self.tau.shape[0]
+        check_dof("tau", dof)
+        bounds = _limits(info).torque_command_bounds(dof)
+        check_block(self.tau, bounds, torque_command_segments(dof))
+        return self
+
+    @property
+    def dof(self) -> int:
+        return int(self.tau.shape[0])
+
+
+class PeerPose(MessageBase):
+    """controller → peer controller across sites, every tick (the only hot cross-site stream).
+
+    ``echo_seq``/``echo_stamp_ns`` return the ``seq`` and ``stamp_ns`` of the peer's pose this
+    side last used (both 0 if none yet), so the peer measures the round trip on its own
+    clock: ``rtt = now_ns - echo_stamp_ns`` (DESIGN: no clock sync between machines).
+    """
+
+    TYPE_ID: ClassVar[int] = 3
+
+    position_m: Vector3
+    #: Orientation, Euler parameters scalar-last, unit within the sanity tolerance.
+    eps: Vector4
+    linear_velocity_m_per_s: Vector3
+    #: Angular velocity in the base frame.
+    angular_velocity_rad_per_s: Vector3
+    #: Measured wrench (slave side); zeros on the master side.
+    wrench: Vector6 = Field(default=_ZERO6)
+    echo_seq: int = Field(default=0, ge=0, le=MAX_SEQ)
+    echo_stamp_ns: int = Field(default=0, ge=0, le=MAX_STAMP_NS)
+    state: SafetyState
+    command: PeerCommand = PeerCommand.NONE
+
+    @field_validator("command")
+    @classmethod
+    def _command_bits(cls, value: PeerCommand) -> PeerCommand:
+        check_flags("command", int(value), PEER_COMMAND_BITS)
+        return value
+
+    @model_validator(mode="after")
+    def _values(self, info: ValidationInfo) -> PeerPose:
+        limits = _limits(info)
+        block = np.concatenate(
+            (
+                self.position_m,
+                self.eps,
+                self.linear_velocity_m_per_s,
+                self.angular_velocity_rad_per_s,
+                self.wrench,
+            )
+        )
+        check_block(block, limits.peer_pose_bounds(), PEER_POSE_SEGMENTS)
+        check_unit_quaternion("eps", self.eps, limits.unit_quaternion_tolerance)
+        check_echo(self.echo_seq, self.echo_stamp_ns)
+        return self
+
+
+def check_echo(echo_seq: int, echo_stamp_ns: int) -> None:
+    """``echo_seq == 0`` (nothing echoed yet) requires ``echo_stamp_ns == 0``."""
+    if echo_seq == 0 and echo_stamp_ns != 0:
+        raise MessageValueError("out_of_range", "echo_stamp_ns must be 0 when echo_seq is 0")
