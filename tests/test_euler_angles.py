@@ -139,8 +139,9 @@ def test_rate_matrix_by_finite_differences(name, data, rates):
     W = dR @ R.T  # [ω]× with ω in the base frame
     omega = np.array([W[2, 1], W[0, 2], W[1, 0]])
     np.testing.assert_allclose(E(a) @ rates, omega, atol=1e-6)
-    assert math.isclose(np.linalg.det(E(a)), -math.sin(a[1]) if name == "zyz" else math.cos(a[1]),
-                        abs_tol=1e-12)
+    assert math.isclose(
+        np.linalg.det(E(a)), -math.sin(a[1]) if name == "zyz" else math.cos(a[1]), abs_tol=1e-12
+    )
 
 
 @PROPERTY
@@ -225,8 +226,11 @@ def test_fig1_inverse_rate_grows_like_cosec_beta(alpha):
         # gamma_dot · sin(beta) stays w cos(alpha): the rate itself grows without bound
         assert math.isclose(rates[2] * math.sin(beta), w * math.cos(alpha), rel_tol=1e-12)
         assert math.isclose(rates[0] * math.tan(beta), -w * math.cos(alpha), rel_tol=1e-12)
-        assert math.isclose(ea.zyz_condition([alpha, beta, 0.0]) * math.sin(beta),
-                            1.0 + math.cos(beta), rel_tol=1e-12)
+        assert math.isclose(
+            ea.zyz_condition([alpha, beta, 0.0]) * math.sin(beta),
+            1.0 + math.cos(beta),
+            rel_tol=1e-12,
+        )
         q = ep.from_matrix(ea.zyz_to_matrix([alpha, beta, 0.0]))
         assert np.linalg.norm(ep.rates(q, omega)) <= 0.5 * w + 1e-15
 
