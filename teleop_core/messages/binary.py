@@ -84,7 +84,7 @@ def encode_joint_state(msg: JointState) -> bytes:
     dof = q.shape[0]
     qd = _vector("qd", msg.qd, dof)
     wrench = _vector("wrench", msg.wrench, 6)
-    if not 1 <= dof <= 255:
+    if not 0 <= dof <= 255:
         raise ValueError(f"q: cannot encode {dof} joints")
     body = JOINT_BODY.pack(dof, int(msg.flags), _RESERVED6)
     return b"".join(
@@ -110,7 +110,7 @@ def decode_joint_state(buf: bytes, header: dict, limits: SanityLimits) -> JointS
 def encode_torque_command(msg: TorqueCommand) -> bytes:
     tau = _vector("tau", msg.tau)
     dof = tau.shape[0]
-    if not 1 <= dof <= 255:
+    if not 0 <= dof <= 255:
         raise ValueError(f"tau: cannot encode {dof} joints")
     body = TORQUE_BODY.pack(dof, int(msg.mode), _RESERVED6)
     return b"".join((pack_header(msg, TYPE_TORQUE_COMMAND), body, tau.tobytes()))

@@ -24,8 +24,8 @@ _set = object.__setattr__
 def pack_header(msg: MessageBase, type_id: int) -> bytes:
     """The 64 header bytes of ``msg``; ``ValueError`` if a field cannot be represented."""
     sid = msg.sender_id.encode("utf-8")
-    if not 1 <= len(sid) <= MAX_SENDER_ID_BYTES:
-        raise ValueError(f"sender_id must be 1..{MAX_SENDER_ID_BYTES} UTF-8 bytes")
+    if len(sid) > MAX_SENDER_ID_BYTES:
+        raise ValueError(f"sender_id longer than {MAX_SENDER_ID_BYTES} UTF-8 bytes")
     try:
         return HEADER.pack(
             MAGIC,
