@@ -272,6 +272,26 @@ def test_closed_transport_refuses_use():
         transport.publisher(transport.key("master", "pose"))
 
 
+def test_peers_behind_one_hub_mesh_by_gossip_and_survive_the_hub():
+    """Peers do not route for each other: B reaches C over the direct link gossip made."""
+    prefix, hub_endpoint = unique_prefix(), loopback_endpoint()
+    with (
+        Transport(ZenohConfig(prefix=prefix, listen=[hub_endpoint])) as hub,
+        Transport(ZenohConfig(prefix=prefix, connect=[hub_endpoint])) as b,
+        Transport(ZenohConfig(prefix=prefix, connect=[hub_endpoint])) as c,
+    ):
+        box = FifoMailbox(maxlen=8)
+        c.subscribe(c.key("slave", "pose"), box)
+        pub = b.publisher(b.key("slave", "pose"))
+        assert pub.wait_matched(EVENT_TIMEOUT_S)
+        pub.put(b"via mesh")
+        assert box.get(EVENT_TIMEOUT_S) == b"via mesh"
+        assert c.zid in b.peers()
+        hub.close()  # closing twice (again on leaving the block) is harmless
+        pub.put(b"hub gone")
+        assert box.get(EVENT_TIMEOUT_S) == b"hub gone"
+
+
 # --------------------------------------------------------------------------- processes
 
 
