@@ -292,6 +292,25 @@ def test_peers_behind_one_hub_mesh_by_gossip_and_survive_the_hub():
         assert box.get(EVENT_TIMEOUT_S) == b"hub gone"
 
 
+def test_client_and_peer_meet_through_a_router():
+    prefix, router_endpoint = unique_prefix(), loopback_endpoint()
+    with (
+        Transport(ZenohConfig(mode="router", prefix=prefix, listen=[router_endpoint])) as router,
+        Transport(ZenohConfig(mode="client", prefix=prefix, connect=[router_endpoint])) as a,
+        Transport(ZenohConfig(prefix=prefix, connect=[router_endpoint], listen=[])) as b,
+    ):
+        box = FifoMailbox(maxlen=8)
+        b.subscribe(b.key("slave", "pose"), box)
+        token = b.declare_presence("slave", "hw")
+        assert a.watch_presence().wait_for(["slave/hw"], EVENT_TIMEOUT_S)
+        pub = a.publisher(a.key("slave", "pose"))
+        assert pub.wait_matched(EVENT_TIMEOUT_S)
+        pub.put(b"routed")
+        assert box.get(EVENT_TIMEOUT_S) == b"routed"
+        assert [str(z) for z in a.session.info.routers_zid()] == [router.zid]
+        token.undeclare()
+
+
 # --------------------------------------------------------------------------- processes
 
 
