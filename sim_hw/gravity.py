@@ -1,0 +1,77 @@
+"""The slave controller's own dynamic model: gravity torque τ_s,grav(q) and M(q).
+
+A separate, purely kinematic copy of the arm in its own ``DIRECT`` client (same URDF, same
+loading flags, gravity on, nothing else in that world). It is never stepped: it only answers
+``calculateInverseDynamics(q, 0, 0)`` and ``calculateMassMatrix(q)``. This is how the slave
+controller gets τ_s,grav (eq. 36b) from *its* model of the arm, as on a real robot, instead of
+reading it out of the simulated arm's world.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet
+
+from sim_hw.physics import PhysicsConfig, make_client
+from teleop_core._validate import as_array
+
+__all__ = ["GravityModel"]
+
+
+class GravityModel:
+    """τ_grav(q) and M(q) of a fixed-base URDF arm (default: the slave of ``SlaveSiteConfig()``).
+
+    ``gravity_m_per_s2`` defaults to ``PhysicsConfig().gravity_m_per_s2``.
+    """
+
+    def __init__(self, urdf_path: str | None = None,
+                 gravity_m_per_s2: tuple[float, float, float] | None = None) -> None:
+        if urdf_path is None:
+            from sim_hw.slave_site import SlaveSiteConfig
+
+            urdf_path = SlaveSiteConfig().urdf_path()
+        physics = PhysicsConfig()
+        self._client = make_client(physics, gravity_m_per_s2 or physics.gravity_m_per_s2)
+        self._body = self._client.loadURDF(urdf_path, [0.0, 0.0, 0.0], useFixedBase=True,
+                                           flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        n = self._client.getNumJoints(self._body)
+        self._dof = sum(
+            self._client.getJointInfo(self._body, j)[2] != pybullet.JOINT_FIXED for j in range(n)
+        )
+        self._zeros = [0.0] * self._dof
+
+    @classmethod
+    def for_slave(cls, config=None) -> GravityModel:
+        """The model matching :class:`~sim_hw.slave_site.SlaveSiteConfig` ``config``."""
+        from sim_hw.slave_site import SlaveSiteConfig
+
+        config = config or SlaveSiteConfig()
+        return cls(config.urdf_path(), config.physics.gravity_m_per_s2)
+
+    @property
+    def dof(self) -> int:
+        return self._dof
+
+    def torque(self, q) -> np.ndarray:
+        """Joint torques (N·m) that hold the arm still at ``q`` against gravity."""
+        q = as_array("q", q, (self._dof,))
+        tau = self._client.calculateInverseDynamics(self._body, q.tolist(), self._zeros,
+                                                    self._zeros)
+        return np.asarray(tau)
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """dof×dof joint-space inertia matrix M(q) (kg·m²)."""
+        q = as_array("q", q, (self._dof,))
+        return np.asarray(self._client.calculateMassMatrix(self._body, q.tolist()))
+
+    def close(self) -> None:
+        """Disconnect the model's pybullet client."""
+        if self._client is not None:
+            self._client.disconnect()
+            self._client = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
