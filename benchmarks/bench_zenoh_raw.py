@@ -8,7 +8,8 @@ spawns this file again as an echo peer that connects to it, and measures the rou
 
 - ``indirect``: a plain Python callable (zenoh-python runs it on its own Python thread),
 - ``direct``: ``zenoh.handlers.Callback(fn, indirect=False)`` (run on the Zenoh network thread),
-- ``channel``: a ``RingChannel`` handler drained by a blocking ``recv()`` in the caller.
+- ``channel``: a ``RingChannel`` handler drained by a blocking ``recv()`` in the caller
+  (``recv`` has no timeout: if the echo peer died, this mode would hang).
 
 Usage::
 
@@ -20,6 +21,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import json
 import socket
 import subprocess
@@ -194,7 +196,7 @@ def run_mode(mode: str, n: int) -> dict[str, object]:
 def run(quick: bool = True) -> dict[str, object]:
     """Figures for every receive mode; quick uses 300 round trips per series, else 5000."""
     n = 300 if quick else 5_000
-    out: dict[str, object] = {"zenoh": zenoh.__version__ if hasattr(zenoh, "__version__") else ""}
+    out: dict[str, object] = {"zenoh": importlib.metadata.version("eclipse-zenoh"), "n": n}
     for mode in RECEIVE_MODES:
         out[mode] = run_mode(mode, n)
     return out
