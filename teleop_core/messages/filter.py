@@ -9,8 +9,10 @@ told apart from a merely late one.
 Sender restarts: a restarted sender begins again at ``seq = 1``. A message whose ``seq`` is
 not newer but whose ``stamp_ns`` is newer than every message accepted so far can only come
 from a new incarnation (stamps are monotonic per sender and replays carry old stamps), so
-it is accepted and the filter resynchronises (``restarts`` counts these). A sender whose
-monotonic clock went backwards (a rebooted machine) is only re-accepted after ``reset()``.
+it is accepted and the filter resynchronises (``restarts`` counts these). Conversely a
+message with a newer ``seq`` but an older ``stamp_ns`` than the last accepted one comes from
+a past incarnation (a replay) and is ``out_of_order``. A sender whose monotonic clock went
+backwards (a rebooted machine) is therefore only accepted again after ``reset()``.
 
 Staleness is measured in ticks (``max_age_ticks``: lockstep sim clock, where ticks are
 shared) or in nanoseconds (``max_age_ns``: age ``now_ns - stamp_ns``, meaningful only when
@@ -116,6 +118,8 @@ class StreamFilter:
     def _check_seq(self, msg: MessageBase) -> FilterResult | None:
         seq, last = msg.seq, self.last_seq
         if seq > last:
+            if msg.stamp_ns < self.last_stamp_ns:  # newer seq, older stamp: a past incarnation
+                return _REJECT["out_of_order"]
             return None
         if self.accept_restarts and msg.stamp_ns > self.last_stamp_ns:
             self.restarts += 1
