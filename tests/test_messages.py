@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import struct
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -478,3 +479,39 @@ def test_decode_error_carries_a_known_reason():
     assert err.reason == "non_finite" and isinstance(err, ValueError)
     with pytest.raises(ValueError, match="unknown decode reason"):
         DecodeError("stale")  # a filter reason, not a decode reason
+
+
+# ------------------------------------------------- the documented layout is the real one
+
+_PROTOCOL_MD = Path(__file__).resolve().parents[1] / "docs" / "protocol.md"
+
+
+def test_worked_example_of_the_protocol_doc():
+    text = _PROTOCOL_MD.read_text(encoding="utf-8")
+    example = text.split("## 9. Worked example", 1)[1].split("```", 2)[1]
+    dump = bytes.fromhex(
+        "".join(line[6:53] for line in example.splitlines() if line[:4].isalnum())
+    )
+    msg = TorqueCommand(
+        sender_id="slave-ctl", seq=42, tick=1000, stamp_ns=123456789, tau=[1.5, -0.25],
+        mode=TorqueMode.TORQUE,
+    )  # fmt: skip
+    assert encode(msg) == dump
+
+
+def test_documented_offsets_read_a_peer_pose_like_a_third_party_would():
+    msg = PeerPose(**dict(VALID[PeerPose], wrench=[1, 2, 3, 4, 5, 6], command=5))
+    data = encode(msg)
+    assert data[:4] == b"TL\x01\x03" and data[4] == len(b"slave-ctl")
+    assert struct.unpack_from("<QqQ", data, 8) == (5, 10, 1000)
+    assert data[32:41] == b"slave-ctl" and data[41:64] == bytes(23)
+    assert struct.unpack_from("<QQBB", data, 64) == (4, 900, int(SafetyState.ENGAGED), 5)
+    assert struct.unpack_from("<3d", data, 88) == (0.5, 0.0, 0.4)
+    assert struct.unpack_from("<4d", data, 112) == (0.0, 0.0, 0.6, 0.8)
+    assert struct.unpack_from("<3d", data, 144) == (0.1, 0.0, 0.0)
+    assert struct.unpack_from("<3d", data, 168) == (0.0, 0.2, 0.0)
+    assert struct.unpack_from("<6d", data, 192) == (1, 2, 3, 4, 5, 6)
+    js = encode(JointState(**VALID[JointState]))
+    n = 7
+    assert len(js) == 120 + 16 * n and js[64] == n
+    assert struct.unpack_from("<6d", js, 72 + 16 * n) == (1.0, 2, 3, 0.1, 0.2, 0.3)
