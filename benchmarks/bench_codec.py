@@ -86,8 +86,10 @@ def median_us(fn: Callable[[], object], samples: int, batch: int) -> float:
 def run(quick: bool = False) -> dict:
     """Median µs per message type; ``quick`` uses fewer repetitions (for smoke tests).
 
-    Returns ``{name: {"encode_us", "decode_us", "total_us", "ratio_to_target",
-    "bytes"}, ..., "hot_pair": {...}}`` where ``hot_pair`` sums PeerPose and JointState7.
+    Returns ``{name: {"encode_us", "decode_us", "total_us", "ratio_to_target", "bytes",
+    "construct_us"}, ..., "hot_pair": {...}}`` where ``hot_pair`` sums PeerPose and
+    JointState7 and ``construct_us`` is the cost of building the message with pydantic
+    validation (what a publisher pays; not part of the target).
     """
     samples, batch = (30, 50) if quick else (300, 200)
     results: dict[str, dict] = {}
@@ -96,12 +98,15 @@ def run(quick: bool = False) -> dict:
         assert decode(data) == msg, name
         enc = median_us(lambda m=msg: encode(m), samples, batch)
         dec = median_us(lambda d=data: decode(d), samples, batch)
+        cls, fields = type(msg), dict(msg.__dict__)
+        build = median_us(lambda c=cls, f=fields: c(**f), samples, batch // 4)
         results[name] = {
             "encode_us": enc,
             "decode_us": dec,
             "total_us": enc + dec,
             "ratio_to_target": (enc + dec) / TARGET_US,
             "bytes": len(data),
+            "construct_us": build,
         }
     total = sum(results[name]["total_us"] for name in HOT_PAIR)
     results["hot_pair"] = {
@@ -117,13 +122,16 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
     args = parser.parse_args()
     results = run(quick=args.quick)
-    print(f"{'message':<16}{'bytes':>6}{'encode µs':>11}{'decode µs':>11}{'total µs':>10}")
+    print(
+        f"{'message':<16}{'bytes':>6}{'encode µs':>11}{'decode µs':>11}{'total µs':>10}"
+        f"{'construct µs':>14}"
+    )
     for name, row in results.items():
         if name == "hot_pair":
             continue
         print(
             f"{name:<16}{row['bytes']:>6}{row['encode_us']:>11.2f}"
-            f"{row['decode_us']:>11.2f}{row['total_us']:>10.2f}"
+            f"{row['decode_us']:>11.2f}{row['total_us']:>10.2f}{row['construct_us']:>14.2f}"
         )
     pair = results["hot_pair"]
     verdict = "OK" if pair["ratio_to_target"] <= 1.0 else "OVER TARGET"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import struct
 from pathlib import Path
@@ -515,3 +516,17 @@ def test_documented_offsets_read_a_peer_pose_like_a_third_party_would():
     n = 7
     assert len(js) == 120 + 16 * n and js[64] == n
     assert struct.unpack_from("<6d", js, 72 + 16 * n) == (1.0, 2, 3, 0.1, 0.2, 0.3)
+
+
+def test_codec_benchmark_runs():
+    """The benchmark script stays importable and runnable (its timings are not asserted)."""
+    path = _PROTOCOL_MD.parents[1] / "benchmarks" / "bench_codec.py"
+    spec = importlib.util.spec_from_file_location("bench_codec", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    results = bench.run(quick=True)
+    assert set(results) == {*bench.sample_messages(), "hot_pair"}
+    pair = results["hot_pair"]
+    expected = sum(results[name]["total_us"] for name in bench.HOT_PAIR)
+    assert pair["total_us"] == pytest.approx(expected) and pair["total_us"] > 0
+    assert pair["ratio_to_target"] == pytest.approx(pair["total_us"] / 20.0)

@@ -68,17 +68,16 @@ def _to_list(arr: np.ndarray) -> list[float]:
 
 def check_sender_id(value: str) -> str:
     """A sender id is 1..32 UTF-8 bytes of printable characters (no NUL, no control)."""
-    n = len(value.encode("utf-8", "surrogatepass"))
+    try:
+        n = len(value.encode("utf-8"))
+    except UnicodeEncodeError:
+        raise MessageValueError("undecodable", "sender_id is not valid UTF-8") from None
     if not 1 <= n <= MAX_SENDER_ID_BYTES:
         raise MessageValueError(
             "undecodable", f"sender_id must be 1..{MAX_SENDER_ID_BYTES} UTF-8 bytes, got {n}"
         )
     if not value.isprintable():
         raise MessageValueError("undecodable", "sender_id must be printable")
-    try:
-        value.encode("utf-8")
-    except UnicodeEncodeError:
-        raise MessageValueError("undecodable", "sender_id is not valid UTF-8") from None
     return value
 
 
