@@ -8,6 +8,7 @@ import pytest
 
 from sim_hw.joint_friction import FrictionConfig
 from sim_hw.master_site import MASTER_HOME_Q, KraftMasterSim, MasterSiteConfig
+from sim_hw.physics import PhysicsConfig
 from teleop_core.euler_params import from_axis_angle, multiply, relative
 from teleop_core.kinematics import kraft_master
 
@@ -160,3 +161,21 @@ def test_same_inputs_give_bit_identical_runs():
     a, b = run(), run()
     assert np.abs(a[:, :6]).max() > 0.01
     np.testing.assert_array_equal(a, b)
+
+
+def test_substeps_advance_the_whole_control_period():
+    """4 physics steps of 0.5 ms per 2 ms tick cover the same time as 1 ms ticks."""
+    tau = np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0])
+    qs = []
+    for physics, ticks in [(PhysicsConfig(), 100),
+                           (PhysicsConfig(physics_step_s=0.0005, control_period_s=0.002), 50)]:
+        cfg = MasterSiteConfig(physics=physics, friction=FrictionConfig(enabled=False))
+        with KraftMasterSim(cfg) as sim:
+            assert sim.physics.substeps in (1, 4)
+            sim.write(tau)
+            for _ in range(ticks):
+                sim.step()
+            assert sim.read().tick == ticks
+            qs.append(sim.read().q[0])
+    assert qs[0] > 1e-3
+    assert qs[1] == pytest.approx(qs[0], rel=0.02)

@@ -136,15 +136,18 @@ def test_ft_noise_deterministic_for_a_seed():
 
 
 def test_same_torques_give_bit_identical_runs(gravity):
-    def run():
-        with IiwaSlaveSim() as sim:
-            push(sim, gravity, [1.0, 0.0, 0.0], 30.0, 600)
-            s = sim.read()
-            return np.concatenate([s.q, s.qd, s.wrench])
+    def run(sim):
+        sim.reset()
+        push(sim, gravity, [1.0, 0.0, 0.0], 30.0, 600)
+        s = sim.read()
+        return np.concatenate([s.q, s.qd, s.wrench])
 
-    a, b = run(), run()
+    with IiwaSlaveSim() as first, IiwaSlaveSim() as second:
+        a, b = run(first), run(second)
+        again = run(first)  # reset from a state in contact with the wall
     assert abs(a[-6]) > 1.0  # the run ended in contact with the wall
     np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(a, again)
 
 
 def test_environment_config_checks():
