@@ -109,11 +109,11 @@ def _orbit(seg: Segment, t_s: float, tau: float) -> np.ndarray:
 
 #: Distance (m, common frame, +x) from the start pose to the wall is set by the slave site's
 #: environment; the scripts push this far so that the hand spring is loaded in contact.
-PUSH_M = 0.19
+PUSH_M = 0.15
 
 _FREE = (
     Segment(1.0, phase="settle"),
-    Segment(6.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), orbit_radius_m=0.075, orbit_hz=0.33),
+    Segment(6.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), orbit_radius_m=0.075, orbit_hz=0.4),
     Segment(2.0, (0.03, 0.04, -0.03), (0.15, -0.2, 0.25)),
     Segment(2.0, (-0.03, -0.04, 0.03), (-0.2, 0.15, -0.2)),
     Segment(1.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),

@@ -25,6 +25,7 @@ __all__ = [
     "canonical",
     "from_axis_angle",
     "from_matrix",
+    "from_matrix_unchecked",
     "inverse",
     "multiply",
     "normalize",
@@ -95,25 +96,34 @@ def from_matrix(R) -> np.ndarray:
     ``R`` must be a proper rotation to within :data:`ROTATION_TOLERANCE` (single-precision
     matrices from pybullet pass); a scaled, skewed or reflecting matrix raises ``ValueError``.
     """
-    m = _as_rotation("R", R)
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    diag = (m[0, 0], m[1, 1], m[2, 2])
-    i = int(np.argmax(diag))
-    if tr >= diag[i]:
+    return from_matrix_unchecked(_as_rotation("R", R))
+
+
+def from_matrix_unchecked(m: np.ndarray) -> np.ndarray:
+    """:func:`from_matrix` without the input check, for matrices known to be rotations
+    (products of rotations computed by this package: FK, mappings)."""
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = m.ravel().tolist()
+    tr = m00 + m11 + m22
+    if tr >= m00 and tr >= m11 and tr >= m22:
         w = 0.5 * math.sqrt(max(1.0 + tr, 0.0))
         f = 0.25 / w
-        e = np.array([(m[2, 1] - m[1, 2]) * f, (m[0, 2] - m[2, 0]) * f, (m[1, 0] - m[0, 1]) * f, w])
+        x, y, z = (m21 - m12) * f, (m02 - m20) * f, (m10 - m01) * f
+    elif m00 >= m11 and m00 >= m22:
+        x = 0.5 * math.sqrt(max(1.0 + m00 - m11 - m22, 0.0))
+        f = 0.25 / x
+        y, z, w = (m10 + m01) * f, (m20 + m02) * f, (m21 - m12) * f
+    elif m11 >= m22:
+        y = 0.5 * math.sqrt(max(1.0 + m11 - m22 - m00, 0.0))
+        f = 0.25 / y
+        z, x, w = (m21 + m12) * f, (m01 + m10) * f, (m02 - m20) * f
     else:
-        j, k = (i + 1) % 3, (i + 2) % 3
-        vi = 0.5 * math.sqrt(max(1.0 + m[i, i] - m[j, j] - m[k, k], 0.0))
-        f = 0.25 / vi
-        e = np.empty(4)
-        e[i] = vi
-        e[j] = (m[j, i] + m[i, j]) * f
-        e[k] = (m[k, i] + m[i, k]) * f
-        e[3] = (m[k, j] - m[j, k]) * f
-    e /= math.sqrt(e @ e)
-    return -e if e[3] < 0.0 else e
+        z = 0.5 * math.sqrt(max(1.0 + m22 - m00 - m11, 0.0))
+        f = 0.25 / z
+        x, y, w = (m02 + m20) * f, (m12 + m21) * f, (m10 - m01) * f
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if w < 0.0:
+        n = -n
+    return np.array([x / n, y / n, z / n, w / n])
 
 
 def _as_rotation(name: str, value) -> np.ndarray:

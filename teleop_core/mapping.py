@@ -18,11 +18,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, PositiveFloat
 
 from teleop_core import euler_params as ep
 from teleop_core.control.pose import PoseTwist
 
-__all__ = ["WorkspaceMapping"]
+__all__ = ["MappingConfig", "WorkspaceMapping"]
 
 
 @dataclass(frozen=True)
@@ -42,7 +43,7 @@ class WorkspaceMapping:
         """Position and Euler parameters of a master tool pose in the common frame."""
         R = self.R_slave_master
         p = self.scale * (R @ T_base_tool[:3, 3]) + self.p_offset_m
-        return p, ep.from_matrix(R @ T_base_tool[:3, :3] @ self.R_align)
+        return p, ep.from_matrix_unchecked(R @ T_base_tool[:3, :3] @ self.R_align)
 
     def map_jacobian(self, J_base: np.ndarray) -> np.ndarray:
         """``diag(s R_map, R_map) J``: the master's Jacobian in the common frame."""
@@ -59,6 +60,12 @@ class WorkspaceMapping:
         p, eps = self.map_pose(T_base_tool)
         return PoseTwist(p, eps, twist[:3], twist[3:]), J
 
+    def unmap_offset(self, offset_common_m, rotvec_common_rad):
+        """A displacement and rotation vector of the common frame seen in the master's base:
+        ``(R_mapᵀ d / s, R_mapᵀ r)`` (scripted operators are written in the common frame)."""
+        R = self.R_slave_master
+        return R.T @ np.asarray(offset_common_m) / self.scale, R.T @ np.asarray(rotvec_common_rad)
+
     def indexed(self, T_master_tool: np.ndarray, T_slave_tool: np.ndarray) -> WorkspaceMapping:
         """The same scale and base rotation, with offset and alignment chosen so that the
         master pose ``T_master_tool`` maps exactly onto ``T_slave_tool`` (indexing)."""
@@ -66,3 +73,33 @@ class WorkspaceMapping:
         R_align = (R @ T_master_tool[:3, :3]).T @ T_slave_tool[:3, :3]
         p_offset = T_slave_tool[:3, 3] - self.scale * (R @ T_master_tool[:3, 3])
         return replace(self, p_offset_m=p_offset, R_align=R_align)
+
+
+class MappingConfig(BaseModel):
+    """Configured part of the mapping: position scale and base rotation (the offset and the
+    tool alignment are indexed at engagement, :meth:`WorkspaceMapping.indexed`)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    scale: PositiveFloat = 1.5
+    rotation_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def mapping(self) -> WorkspaceMapping:
+        r, p, y = np.radians(self.rotation_rpy_deg)
+        R = _rz(y) @ _ry(p) @ _rx(r)
+        return WorkspaceMapping(scale=self.scale, R_slave_master=R)
+
+
+def _rx(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _ry(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

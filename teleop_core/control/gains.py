@@ -37,9 +37,9 @@ class CartesianGains(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     stiffness_n_per_m: Vec3Pos = (2000.0, 2000.0, 2000.0)
-    stiffness_nm: Vec3Pos = (60.0, 60.0, 60.0)
+    stiffness_nm: Vec3Pos = (200.0, 200.0, 200.0)
     damping_n_s_per_m: Vec3NonNeg = (40.0, 40.0, 40.0)
-    damping_nm_s: Vec3NonNeg = (1.0, 1.0, 1.0)
+    damping_nm_s: Vec3NonNeg = (3.0, 3.0, 3.0)
 
     @property
     def kp(self) -> np.ndarray:
@@ -70,7 +70,7 @@ class CouplingGains(BaseModel):
     slave: CartesianGains = CartesianGains()
     master: CartesianGains | None = None
     elbow_stiffness_n_per_m: Vec3NonNeg = (0.0, 400.0, 0.0)
-    joint_damping_nm_s_per_rad: Annotated[float, Field(ge=0.0)] = 2.0
+    joint_damping_nm_s_per_rad: Annotated[float, Field(ge=0.0)] = 0.5
     allow_unstable_gains: bool = False
 
     @model_validator(mode="after")

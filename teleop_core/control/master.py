@@ -32,6 +32,8 @@ class MasterController(SideController):
             zero = np.zeros(self.model.dof)
             return self._finish(zero, qd, own, None, np.zeros(6), [])
         err = self.coupling(own, peer)
+        if gain_scale == 0.0:
+            return self._finish(np.zeros(self.model.dof), qd, own, err, np.zeros(6), [])
         tau, wrench, w_active = self._law(own, J, err, gain_scale)
         if self.preload is not None:
             tau = self.preload(tau)

@@ -33,7 +33,7 @@ class LimitsConfig(BaseModel):
     max_force_n: PositiveFloat = 60.0
     max_orientation_torque_nm: PositiveFloat = 20.0
     velocity_limit_scale: PositiveFloat = 1.0
-    velocity_damping_nm_s_per_rad: float = Field(default=5.0, ge=0.0)
+    velocity_damping_nm_s_per_rad: float = Field(default=0.5, ge=0.0)
 
 
 @dataclass(frozen=True)

@@ -48,17 +48,36 @@ class SlaveController(SideController):
         J_elb = elbow_jacobian(data, k)
         return redundancy_torque(J_elb, self.k_elb, self.elbow_target_m, x_elb, self.k_damp, qd)
 
+    def hold_torque(self, q, qd, q_hold, stiffness, damping) -> np.ndarray:
+        """Joint-space hold used by the safety machine: ``K (q_hold − q) − D q̇`` (per joint)."""
+        return stiffness * (q_hold - q) - damping * qd
+
     def step(
-        self, q, qd, peer: PoseTwist | None, tau_grav=None, gain_scale: float = 1.0
+        self,
+        q,
+        qd,
+        peer: PoseTwist | None,
+        tau_grav=None,
+        gain_scale: float = 1.0,
+        tau_extra=None,
     ) -> ControlTick:
-        """One tick. Without a peer only gravity and the redundancy/damping torque act."""
+        """One tick: ``τ_grav + τ_red + gain_scale · τ_coupling + τ_extra``, then the limits.
+
+        Without a peer only gravity, the redundancy/damping torque and ``tau_extra`` (the
+        safety machine's hold torque) act; the coupling error is still reported when a peer
+        pose is given, even at ``gain_scale == 0``.
+        """
         qd = np.asarray(qd, dtype=float)
         data, own, J = self.own_state(q, qd)
         tau = self.redundancy(data, qd)
         if tau_grav is not None:
             tau = tau + tau_grav
+        if tau_extra is not None:
+            tau = tau + tau_extra
         if peer is None:
             return self._finish(tau, qd, own, None, np.zeros(6), [])
         err = self.coupling(own, peer)
+        if gain_scale == 0.0:
+            return self._finish(tau, qd, own, err, np.zeros(6), [])
         tau_c, wrench, w_active = self._law(own, J, err, gain_scale)
         return self._finish(tau + tau_c, qd, own, err, wrench, ["wrench"] if w_active else [])

@@ -63,10 +63,18 @@ class ChainModel:
     elbow_joint: int | None = None
     _fixed: np.ndarray = field(init=False, repr=False, compare=False)
     _offsets: np.ndarray = field(init=False, repr=False, compare=False)
+    _lower_rad: np.ndarray = field(init=False, repr=False, compare=False)
+    _upper_rad: np.ndarray = field(init=False, repr=False, compare=False)
+    _effort_limit_nm: np.ndarray = field(init=False, repr=False, compare=False)
+    _actuated: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_fixed", np.array([j.T_parent_joint for j in self.joints]))
         object.__setattr__(self, "_offsets", np.array([j.offset_rad for j in self.joints]))
+        for name in ("lower_rad", "upper_rad", "effort_limit_nm", "actuated"):
+            arr = np.array([getattr(j, name) for j in self.joints])
+            arr.flags.writeable = False
+            object.__setattr__(self, f"_{name}", arr)
 
     @property
     def dof(self) -> int:
@@ -78,19 +86,19 @@ class ChainModel:
 
     @property
     def lower_rad(self) -> np.ndarray:
-        return np.array([j.lower_rad for j in self.joints])
+        return self._lower_rad
 
     @property
     def upper_rad(self) -> np.ndarray:
-        return np.array([j.upper_rad for j in self.joints])
+        return self._upper_rad
 
     @property
     def effort_limit_nm(self) -> np.ndarray:
-        return np.array([j.effort_limit_nm for j in self.joints])
+        return self._effort_limit_nm
 
     @property
     def actuated(self) -> np.ndarray:
-        return np.array([j.actuated for j in self.joints])
+        return self._actuated
 
     def compute(self, q) -> ChainData:
         """All frames, the tool pose and the Jacobian at ``q`` (one pass over the chain).

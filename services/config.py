@@ -1,0 +1,99 @@
+"""The configuration of one cell (a master/slave pair) and how it is loaded.
+
+One pydantic model composes the sections every service reads: controllers, workspace mapping,
+safety machine, both simulated sites, the run (scenario, clock, rate, delay) and the
+transport. Loaded from a TOML file, then overridden by environment variables
+(``TELEOP__RUN__DELAY_TICKS=5``: double underscore between section and field) and CLI flags.
+Unknown fields are errors, and every error names its field.
+"""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, PositiveInt, ValidationError
+
+from services.transport import ZenohConfig
+from sim_hw.master_site import MasterSiteConfig
+from sim_hw.slave_site import SlaveSiteConfig
+from teleop_core.control.config import ControlConfig
+from teleop_core.mapping import MappingConfig
+from teleop_core.safety.state_machine import SafetyConfig
+
+__all__ = ["CellConfig", "ConfigError", "RunConfig", "load_config"]
+
+ENV_PREFIX = "TELEOP__"
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used; the message names the field."""
+
+
+class RunConfig(BaseModel):
+    """What to run: the operator scenario, the clock, the rate and the cross-site delay."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    scenario: str = "demo"
+    clock: Literal["sim", "realtime"] = "sim"
+    rate_hz: PositiveFloat = 1000.0
+    delay_ticks: PositiveInt = 1
+    max_ticks: PositiveInt | None = None
+
+
+class CellConfig(BaseModel):
+    """Everything one cell's services are configured by."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    cell: str = "cell0"
+    run: RunConfig = Field(default_factory=RunConfig)
+    control: ControlConfig = Field(default_factory=ControlConfig)
+    mapping: MappingConfig = Field(default_factory=MappingConfig)
+    safety: SafetyConfig = Field(default_factory=SafetyConfig)
+    master_site: MasterSiteConfig = Field(default_factory=MasterSiteConfig)
+    slave_site: SlaveSiteConfig = Field(default_factory=SlaveSiteConfig)
+    transport: ZenohConfig = Field(default_factory=ZenohConfig)
+
+
+def _set_path(data: dict[str, Any], path: list[str], value: Any) -> None:
+    for key in path[:-1]:
+        data = data.setdefault(key, {})
+    data[path[-1]] = value
+
+
+def _parse_scalar(text: str) -> Any:
+    """An override value as TOML would read it (numbers, booleans, arrays), else a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def load_config(
+    path: str | Path | None = None,
+    overrides: dict[str, Any] | None = None,
+    environ: dict[str, str] | None = None,
+) -> CellConfig:
+    """File, then ``TELEOP__SECTION__FIELD`` environment variables, then ``overrides``
+    (dotted keys such as ``"run.delay_ticks"``). Raises :class:`ConfigError` naming the field."""
+    data: dict[str, Any] = {}
+    if path is not None:
+        try:
+            data = tomllib.loads(Path(path).read_text())
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            raise ConfigError(f"{path}: {exc}") from None
+    env = os.environ if environ is None else environ
+    for key, text in sorted(env.items()):
+        if key.startswith(ENV_PREFIX):
+            _set_path(data, key[len(ENV_PREFIX):].lower().split("__"), _parse_scalar(text))
+    for dotted, value in (overrides or {}).items():
+        _set_path(data, dotted.split("."), value)
+    try:
+        return CellConfig.model_validate(data)
+    except ValidationError as exc:
+        lines = [f"{'.'.join(str(p) for p in err['loc'])}: {err['msg']}" for err in exc.errors()]
+        raise ConfigError("invalid configuration:\n  " + "\n  ".join(lines)) from None

@@ -1,0 +1,113 @@
+"""The one-process reference loop: all four nodes, tick by tick, deterministic.
+
+Master hardware, master controller, slave controller and slave hardware run in one process
+in lockstep; the two pose streams between the sites pass through delay lines of
+``run.delay_ticks`` ≥ 1 ticks (no tick waits on itself). This is the ground truth that the
+networked services reproduce exactly in ``--clock sim``.
+
+Order of one tick k: both hardware states of tick k are read; each controller takes the
+newest peer sample of tick ≤ k − d; both torques are applied for one control period.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from services.nodes import build
+from services.nodes.samples import ControllerOutput, PoseSample
+from services.records import Records, Transition
+from sim_hw.scenarios import Scenario
+
+__all__ = ["ReferenceRun", "record_tick", "run_reference"]
+
+
+@dataclass
+class ReferenceRun:
+    records: Records
+    compute_ns: dict[str, list[int]]
+    wall_s: float
+
+
+def record_tick(rec: Records, k: int, master_arm, slave_state, out_m, out_s) -> None:
+    """Fill row ``k`` from the node outputs (shared with the networked recorder)."""
+    a = rec.arrays
+    sm = master_arm.last_state
+    a["tick"][k] = k
+    a["grip"][k] = master_arm.grip
+    rec.phase[k] = master_arm.phase
+    a["state_m"][k] = out_m.decision.state
+    a["state_s"][k] = out_s.decision.state
+    a["gain_m"][k] = out_m.decision.gain_scale
+    a["gain_s"][k] = out_s.decision.gain_scale
+    a["q_m"][k], a["qd_m"][k], a["tau_m"][k] = sm.q, sm.qd, out_m.tau
+    a["q_s"][k], a["qd_s"][k], a["tau_s"][k] = slave_state.q, slave_state.qd, out_s.tau
+    own_m, own_s = out_m.pose_out.pose, out_s.pose_out.pose
+    a["x_m"][k], a["eps_m"][k] = own_m.position_m, own_m.eps
+    a["x_s"][k], a["eps_s"][k] = own_s.position_m, own_s.eps
+    if out_s.control.error is not None:
+        a["e_s"][k] = out_s.control.error.e
+    a["wrench_s"][k] = slave_state.wrench
+    a["hand_wrench_m"][k] = master_arm.arm.hand_wrench
+    a["target_m"][k] = master_arm.target_m
+    a["rtt_ticks"][k] = -1 if out_s.pose_out.echo_tick < 0 else k - out_s.pose_out.echo_tick
+    for side, out in (("master", out_m), ("slave", out_s)):
+        if out.decision.transition:
+            rec.transitions.append(Transition(k, side, out.decision.transition))
+
+
+class _DelayLine:
+    """Samples become visible ``delay`` ticks after they were produced."""
+
+    def __init__(self, delay: int) -> None:
+        self.delay = delay
+        self._queue: deque[PoseSample] = deque()
+        self.latest: PoseSample | None = None
+
+    def push(self, sample: PoseSample) -> None:
+        self._queue.append(sample)
+
+    def at(self, tick: int) -> PoseSample | None:
+        while self._queue and self._queue[0].tick <= tick - self.delay:
+            self.latest = self._queue.popleft()
+        return self.latest
+
+
+def run_reference(
+    config,
+    scenario: Scenario | None = None,
+    on_tick: Callable[[int, ControllerOutput, ControllerOutput], None] | None = None,
+) -> ReferenceRun:
+    """Run the scenario of ``config`` (or ``scenario``) to the end; return its records."""
+    scenario = scenario or build.scenario_of(config)
+    master_arm = build.build_master_arm(config, scenario)
+    slave_arm = build.build_slave_arm(config)
+    master_ctl = build.build_master_control(config)
+    slave_ctl = build.build_slave_control(config)
+    period = master_arm.arm.control_period_s
+    n = config.run.max_ticks or scenario.ticks(period)
+    rec = Records(n, master_arm.arm.dof, slave_arm.arm.dof)
+    to_slave, to_master = _DelayLine(config.run.delay_ticks), _DelayLine(config.run.delay_ticks)
+    compute = {"master": [], "slave": []}
+    clock = time.perf_counter_ns
+    t0 = time.perf_counter()
+    for k in range(n):
+        sm, ss = master_arm.read(), slave_arm.read()
+        t = clock()
+        out_m = master_ctl.step(k, sm.q, sm.qd, to_master.at(k))
+        t1 = clock()
+        out_s = slave_ctl.step(k, ss.q, ss.qd, ss.wrench, to_slave.at(k))
+        compute["master"].append(t1 - t)
+        compute["slave"].append(clock() - t1)
+        to_slave.push(out_m.pose_out)
+        to_master.push(out_s.pose_out)
+        master_arm.apply(out_m.tau)
+        slave_arm.apply(out_s.tau)
+        record_tick(rec, k, master_arm, ss, out_m, out_s)
+        if on_tick is not None:
+            on_tick(k, out_m, out_s)
+    for node in (master_arm, slave_arm):
+        node.arm.close()
+    return ReferenceRun(rec, compute, time.perf_counter() - t0)

@@ -1,0 +1,80 @@
+"""Build the four nodes of a cell from its :class:`~services.config.CellConfig`.
+
+The reference loop and every service process call these same factories, so that they run
+identical objects with identical parameters.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.nodes.hardware import ArmNode, MasterArmNode
+from services.nodes.master_control import MasterControlNode
+from services.nodes.slave_control import SlaveControlNode
+from sim_hw.gravity import GravityModel
+from sim_hw.master_site import KraftMasterSim
+from sim_hw.scenarios import Scenario, get_scenario
+from sim_hw.slave_site import SLAVE_HOME_Q, IiwaSlaveSim
+from teleop_core.control import MasterController, SlaveController
+from teleop_core.control.euler_angle import ZyzCoupling
+from teleop_core.control.pose import coupling_error
+from teleop_core.friction import kraft_default_preload
+from teleop_core.kinematics import kraft_master, slave_arm
+from teleop_core.safety.state_machine import SafetyMachine
+
+__all__ = [
+    "build_master_arm",
+    "build_master_control",
+    "build_slave_arm",
+    "build_slave_control",
+    "scenario_of",
+]
+
+
+def scenario_of(config) -> Scenario:
+    return get_scenario(config.run.scenario)
+
+
+def _orientation(config):
+    """The orientation coupling both sides use: Euler parameters, or Z-Y-Z relative to the
+    slave's start orientation (the paper's Fig. 1 starts "at the identity")."""
+    if config.control.orientation == "euler_params":
+        return coupling_error
+    return ZyzCoupling(R_ref=slave_arm().fk(SLAVE_HOME_Q)[:3, :3])
+
+
+def build_master_arm(config, scenario: Scenario | None = None) -> MasterArmNode:
+    arm = KraftMasterSim(config.master_site)
+    return MasterArmNode(arm, scenario or scenario_of(config), config.mapping.mapping())
+
+
+def build_slave_arm(config) -> ArmNode:
+    return ArmNode(IiwaSlaveSim(config.slave_site))
+
+
+def build_master_control(config) -> MasterControlNode:
+    model = kraft_master()
+    ctl = config.control
+    preload = kraft_default_preload(model.effort_limit_nm) if ctl.preload else None
+    controller = MasterController(
+        model,
+        ctl.gains.master_gains,
+        config.mapping.mapping(),
+        ctl.master_limits,
+        _orientation(config),
+        preload=preload,
+    )
+    return MasterControlNode(controller, SafetyMachine("master", config.safety))
+
+
+def build_slave_control(config) -> SlaveControlNode:
+    model = slave_arm()
+    ctl = config.control
+    elbow = ctl.elbow_target_m
+    if elbow is None:
+        elbow = model.elbow_position(SLAVE_HOME_Q)
+    controller = SlaveController(
+        model, ctl.gains, np.asarray(elbow, dtype=float), ctl.slave_limits, _orientation(config)
+    )
+    gravity = GravityModel.for_slave(config.slave_site)
+    return SlaveControlNode(controller, SafetyMachine("slave", config.safety), gravity)

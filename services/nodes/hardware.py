@@ -1,0 +1,67 @@
+"""Hardware nodes: a simulated arm behind the :class:`~sim_hw.interface.ArmHardware` interface,
+plus (on the master site) the scripted operator whose hand holds the handle.
+
+The hardware node of a tick: the controller's torque for tick k arrives, the operator's
+target for time k·T is set (master site), physics advances one control period, and the state
+of tick k+1 is read.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim_hw.interface import ArmHardware, ArmState
+from sim_hw.master_site import KraftMasterSim
+from sim_hw.scenarios import Scenario
+from teleop_core import euler_params as ep
+from teleop_core.mapping import WorkspaceMapping
+
+__all__ = ["ArmNode", "MasterArmNode"]
+
+
+class ArmNode:
+    """Any arm: ``read()`` the state, ``apply(tau)`` for one control period."""
+
+    def __init__(self, arm: ArmHardware) -> None:
+        self.arm = arm
+        self.last_state: ArmState | None = None
+
+    def read(self) -> ArmState:
+        self.last_state = self.arm.read()
+        return self.last_state
+
+    def apply(self, tau) -> None:
+        self.arm.write(tau)
+        self.arm.step()
+
+
+class MasterArmNode(ArmNode):
+    """The Kraft with the operator's hand following ``scenario`` (targets in the common frame,
+    converted into the master's workspace with the *nominal* scale and rotation)."""
+
+    def __init__(self, arm: KraftMasterSim, scenario: Scenario, nominal: WorkspaceMapping):
+        super().__init__(arm)
+        self.scenario = scenario
+        self.nominal = nominal
+        p, eps = arm.tool_pose()
+        self._home_p = p
+        self._home_R = ep.to_matrix(eps)
+        self.grip = 0.0
+        self.phase = "settle"
+        self.target_m = p.copy()
+
+    def apply(self, tau) -> None:
+        t = self.arm.tick * self.arm.control_period_s
+        target = self.scenario.target(t)
+        d, rv = self.nominal.unmap_offset(target.offset_m, target.rotvec_rad)
+        angle = float(np.sqrt(rv @ rv))
+        R = self._home_R
+        if angle > 0.0:
+            R = ep.to_matrix(ep.from_axis_angle(rv, angle)) @ R
+        self.target_m = self._home_p + d
+        self.grip, self.phase = target.grip, target.phase
+        if target.grip > 0.0:
+            self.arm.set_hand_target(self.target_m, ep.from_matrix_unchecked(R), target.grip)
+        else:
+            self.arm.release_hand()
+        super().apply(tau)

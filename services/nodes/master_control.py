@@ -1,0 +1,45 @@
+"""The master controller node: safety machine, (re-)indexing and eq. (36a) with preload."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.nodes.samples import ControllerOutput, PoseSample
+from teleop_core import euler_params as ep
+from teleop_core.control import MasterController
+from teleop_core.messages import SafetyState
+from teleop_core.safety.state_machine import SafetyMachine
+
+__all__ = ["MasterControlNode"]
+
+_ZERO6 = np.zeros(6)
+_COUPLED = (SafetyState.ENGAGED, SafetyState.FADE)
+
+
+class MasterControlNode:
+    """``step(tick, q, qd, peer)`` once a tick; ``peer`` is the latest slave sample or None."""
+
+    def __init__(self, controller: MasterController, safety: SafetyMachine) -> None:
+        self.controller = controller
+        self.safety = safety
+
+    def step(self, tick: int, q, qd, peer: PoseSample | None) -> ControllerOutput:
+        age = None if peer is None else tick - peer.tick
+        decision = self.safety.update(age, None if peer is None else peer.state)
+        if decision.index and peer is not None:
+            self._index(q, peer)
+        coupled = peer is not None and decision.state in _COUPLED
+        ctl = self.controller.step(
+            q, qd, peer.pose if coupled else None, gain_scale=decision.gain_scale
+        )
+        echo = -1 if peer is None else peer.tick
+        out = PoseSample(tick, ctl.own, _ZERO6, decision.state, echo)
+        return ControllerOutput(tick, ctl.tau, out, ctl, decision)
+
+    def _index(self, q, peer: PoseSample) -> None:
+        """Re-index the workspace mapping so that this master pose maps onto the slave's."""
+        T_slave = np.eye(4)
+        T_slave[:3, :3] = ep.to_matrix(peer.pose.eps)
+        T_slave[:3, 3] = peer.pose.position_m
+        mapping = self.controller.mapping
+        self.controller.mapping = mapping.indexed(self.controller.model.fk(q), T_slave)

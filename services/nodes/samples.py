@@ -1,0 +1,39 @@
+"""Plain values exchanged between nodes (the content of the wire messages, without headers)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from teleop_core.control import ControlTick, PoseTwist
+from teleop_core.messages import SafetyState
+from teleop_core.safety.state_machine import SafetyDecision
+
+__all__ = ["ControllerOutput", "PoseSample"]
+
+
+@dataclass(frozen=True)
+class PoseSample:
+    """One side's tool pose for its peer (a ``PeerPose`` without the header).
+
+    ``tick`` is the sender's tick; ``echo_tick`` the tick of the peer sample the sender used
+    (−1 if none): the round trip in ticks is ``tick − echo_tick`` seen from the peer.
+    """
+
+    tick: int
+    pose: PoseTwist
+    wrench: np.ndarray
+    state: SafetyState
+    echo_tick: int = -1
+
+
+@dataclass(frozen=True)
+class ControllerOutput:
+    """Everything a controller node produced in one tick."""
+
+    tick: int
+    tau: np.ndarray
+    pose_out: PoseSample
+    control: ControlTick
+    decision: SafetyDecision

@@ -1,0 +1,70 @@
+"""The slave controller node: safety machine (HOLD), gravity from its own model, eq. (36b)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from services.nodes.samples import ControllerOutput, PoseSample
+from teleop_core.control import SlaveController
+from teleop_core.messages import SafetyState
+from teleop_core.safety.state_machine import SafetyMachine
+
+__all__ = ["SlaveControlNode"]
+
+
+class SlaveControlNode:
+    """``step(tick, q, qd, wrench, peer)`` once a tick; ``gravity(q)`` gives τ_s,grav.
+
+    Outside ENGAGED the slave holds the configuration it had when it left ENGAGED (joint PD
+    of the safety config); during the engagement ramp the hold torque fades out as the
+    coupling fades in. In ESTOP only gravity compensation and joint damping act (a real arm
+    would also close its brakes).
+    """
+
+    def __init__(self, controller: SlaveController, safety: SafetyMachine, dynamics) -> None:
+        self.controller = controller
+        self.safety = safety
+        self.dynamics = dynamics
+        self._q_hold: np.ndarray | None = None
+        self._hold_gains = (np.zeros(controller.model.dof), np.zeros(controller.model.dof))
+        self._last_error = (math.inf, math.inf)
+
+    def step(self, tick: int, q, qd, wrench, peer: PoseSample | None) -> ControllerOutput:
+        q = np.asarray(q, dtype=float)
+        qd = np.asarray(qd, dtype=float)
+        age = None if peer is None else tick - peer.tick
+        state = None if peer is None else peer.state
+        decision = self.safety.update(age, state, *self._last_error)
+        g = decision.gain_scale
+        if decision.state != SafetyState.ENGAGED and self._q_hold is None:
+            self._capture_hold(q)
+        tau_extra = self._hold(q, qd, 1.0 - g, decision.state)
+        if decision.state == SafetyState.ENGAGED and g >= 1.0:
+            self._q_hold = None
+        ctl = self.controller.step(
+            q, qd, None if peer is None else peer.pose, self.dynamics.torque(q), g, tau_extra
+        )
+        if ctl.error is not None:
+            e = ctl.error.e
+            self._last_error = (float(np.sqrt(e[:3] @ e[:3])), float(np.sqrt(e[3:] @ e[3:])))
+        echo = -1 if peer is None else peer.tick
+        out = PoseSample(tick, ctl.own, np.asarray(wrench, dtype=float), decision.state, echo)
+        return ControllerOutput(tick, ctl.tau, out, ctl, decision)
+
+    def _capture_hold(self, q: np.ndarray) -> None:
+        """Hold here, with a joint impedance scaled by the inertia (see SafetyConfig)."""
+        cfg = self.safety.config
+        m = np.diag(self.dynamics.mass_matrix(q))
+        w = cfg.hold_bandwidth_rad_per_s
+        self._q_hold = q.copy()
+        self._hold_gains = (w * w * m, 2.0 * cfg.hold_damping_ratio * w * m)
+
+    def _hold(self, q, qd, weight: float, state: SafetyState):
+        stiffness, damping = self._hold_gains
+        if state == SafetyState.ESTOP:
+            return -damping * qd
+        if weight <= 0.0 or self._q_hold is None:
+            return None
+        return weight * self.controller.hold_torque(q, qd, self._q_hold, stiffness, damping)

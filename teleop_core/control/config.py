@@ -1,0 +1,30 @@
+"""The controllers' configuration: gains, limits, preload, orientation representation."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from teleop_core.control.gains import CouplingGains
+from teleop_core.control.side import LimitsConfig
+
+__all__ = ["ControlConfig"]
+
+
+class ControlConfig(BaseModel):
+    """Both controllers. ``orientation="euler_zyz"`` selects the Euler-angle comparison law
+    (Fig. 1); ``preload`` switches the master's preload function (Fig. 4) on or off;
+    ``elbow_target_m`` is x_elb,des of eq. (28) in the slave base frame (``None``: the
+    elbow position at the slave's start configuration)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    gains: CouplingGains = Field(default_factory=CouplingGains)
+    master_limits: LimitsConfig = Field(
+        default_factory=lambda: LimitsConfig(max_force_n=25.0, max_orientation_torque_nm=3.0)
+    )
+    slave_limits: LimitsConfig = Field(default_factory=LimitsConfig)
+    preload: bool = True
+    orientation: Literal["euler_params", "euler_zyz"] = "euler_params"
+    elbow_target_m: tuple[float, float, float] | None = None
