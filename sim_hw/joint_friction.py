@@ -1,10 +1,20 @@
-"""Simulated joint friction of the Kraft master: stiction + Coulomb (+ viscous), i.e. Fig. 3.
+"""Simulated friction of the Kraft master: the drive deadband of Fig. 3 and joint friction.
 
-The paper measured about 10% deadband of the command range on every actuated Kraft joint
-(Fig. 3): a torque command below the breakaway level does not move a joint at rest. Here the
-static (breakaway) friction of an actuated joint is ``deadband_fraction × effort limit``
-(its command range is ±effort limit), the sliding (Coulomb) level is ``kinetic_ratio`` times
-that, and an optional viscous term ``−b q̇`` is added as a joint torque.
+The paper measured the *torque versus applied signal* of each actuated Kraft joint (Fig. 3)
+and found about 10% deadband of the command range; the preload function (Fig. 4) is the
+inverse of exactly that characteristic. Two effects are modelled, both configurable per joint:
+
+* **Drive deadband** (``actuator_deadband_fraction``, default 10% of the effort limit): the
+  torque the drive delivers is ``Deadband(τ_cmd)`` — zero for ``|τ_cmd| ≤ w``, ``τ_cmd ∓ w``
+  beyond. This is the Fig. 3 measurement, and what the controller's PLF compensates.
+* **Joint friction** (``stiction_fraction``, default 0, see docs/simulation.md): stiction +
+  Coulomb (+ viscous) in the joint itself, which also resists the operator backdriving the
+  arm. Its static level is
+  ``stiction_fraction × effort limit``, the sliding level ``kinetic_ratio`` times that.
+
+A torque command below ``w`` plus the stiction does not move a joint at rest. Setting
+``actuator_deadband_fraction = 0`` and ``stiction_fraction = 0.10`` gives the other reading
+of Fig. 3 (all of the deadband as joint stiction); docs/simulation.md compares the two.
 
 Physically it is pybullet's velocity motor with ``targetVelocity = 0`` and a maximum force
 equal to the friction level (the standard dry-friction trick): the constraint solver applies
@@ -30,9 +40,13 @@ class FrictionConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     enabled: bool = True
-    #: Static friction of an actuated joint as a fraction of its effort limit (Fig. 3: ~10%).
-    deadband_fraction: float = Field(0.10, ge=0.0, lt=1.0)
-    #: Per-joint override of the static friction (length dof); None: use deadband_fraction.
+    #: Drive deadband half-width as a fraction of the effort limit (Fig. 3: ~10%).
+    actuator_deadband_fraction: float = Field(0.10, ge=0.0, lt=1.0)
+    #: Per-joint override of the drive deadband (length dof); None: use the fraction.
+    actuator_deadband_nm: tuple[float, ...] | None = None
+    #: Static joint friction of an actuated joint as a fraction of its effort limit.
+    stiction_fraction: float = Field(0.0, ge=0.0, lt=1.0)
+    #: Per-joint override of the static friction (length dof); None: use stiction_fraction.
     static_nm: tuple[float, ...] | None = None
     #: Sliding (Coulomb) friction / static friction.
     kinetic_ratio: float = Field(0.8, gt=0.0, le=1.0)
@@ -58,13 +72,35 @@ class JointFriction:
             if np.any(static < 0.0):
                 raise ValueError("static_nm: friction levels must be >= 0")
         else:
-            static = np.where(act, config.deadband_fraction * effort, config.unactuated_static_nm)
+            static = np.where(act, config.stiction_fraction * effort, config.unactuated_static_nm)
+        deadband = np.where(act, config.actuator_deadband_fraction * effort, 0.0)
+        if config.actuator_deadband_nm is not None:
+            if len(config.actuator_deadband_nm) != n:
+                raise ValueError(
+                    f"actuator_deadband_nm: expected {n} values, got "
+                    f"{len(config.actuator_deadband_nm)}"
+                )
+            deadband = np.array(config.actuator_deadband_nm, dtype=np.float64)
+            if np.any(deadband < 0.0):
+                raise ValueError("actuator_deadband_nm: widths must be >= 0")
         if not config.enabled:
             static = np.zeros(n)
+            deadband = np.zeros(n)
+        self._deadband = deadband
         self.config = config
         self._static = static
         self._kinetic = config.kinetic_ratio * static
         self._viscous = config.viscous_nm_s_per_rad if config.enabled else 0.0
+
+    @property
+    def deadband_nm(self) -> np.ndarray:
+        """(dof,) drive deadband half-width of each joint (N·m), Fig. 3."""
+        return self._deadband.copy()
+
+    def drive_output(self, tau_cmd: np.ndarray) -> np.ndarray:
+        """Torque the drives deliver for command ``tau_cmd``: the deadband of Fig. 3."""
+        w = self._deadband
+        return np.sign(tau_cmd) * np.maximum(np.abs(tau_cmd) - w, 0.0)
 
     @property
     def static_nm(self) -> np.ndarray:

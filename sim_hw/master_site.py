@@ -66,8 +66,9 @@ class KraftMasterSim(PybulletArm):
 
     @property
     def deadband_nm(self) -> np.ndarray:
-        """(6,) static friction per joint: a constant torque below it does not move the joint."""
-        return self._friction.static_nm
+        """(6,) breakaway command per joint: drive deadband plus joint stiction (N·m). A
+        constant torque command below it does not move the joint at rest."""
+        return self._friction.deadband_nm + self._friction.static_nm
 
     @property
     def friction(self) -> JointFriction:
@@ -109,7 +110,7 @@ class KraftMasterSim(PybulletArm):
             self._set_motors(
                 self._body, self._joints, pybullet.VELOCITY_CONTROL,
                 targetVelocities=self._zeros, forces=friction.motor_forces(qd).tolist())
-        tau = friction.viscous_torque(qd)
+        tau = friction.viscous_torque(qd) + friction.drive_output(self._tau_cmd) - self._tau_cmd
         if self._grip == 0.0 and not self._external.any():
             self._hand_wrench = np.zeros(6)
             return tau

@@ -138,7 +138,9 @@ class Deadband:
 
 
 def kraft_default_preload(
-    torque_limits_nm, threshold_fraction: float = KRAFT_THRESHOLD_FRACTION
+    torque_limits_nm,
+    threshold_fraction: float = KRAFT_THRESHOLD_FRACTION,
+    fractions=KRAFT_PRELOAD_FRACTIONS,
 ) -> PreloadFunction:
     """The paper's PLF for the six Kraft joints from their torque limits (command ranges).
 
@@ -148,7 +150,7 @@ def kraft_default_preload(
     limits = np.array(_per_joint("torque_limits_nm", torque_limits_nm, 6))
     frac = _per_joint("threshold_fraction", threshold_fraction, 1)[0]
     return PreloadFunction(
-        preload_nm=tuple(limits * np.array(KRAFT_PRELOAD_FRACTIONS)),
+        preload_nm=tuple(limits * np.array(_per_joint("fractions", fractions, 6))),
         threshold_nm=tuple(limits * frac),
     )
 

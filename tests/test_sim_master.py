@@ -37,9 +37,17 @@ def _hold(sim, tau, steps=STEPS_HALF_SECOND):
     return sim.read().q - MASTER_HOME_Q
 
 
-def test_deadband_is_ten_percent_of_command_range(master):
+def test_deadband_is_ten_percent_of_command_range_plus_stiction(master):
     limits = kraft_master().effort_limit_nm
+    np.testing.assert_allclose(master.friction.deadband_nm[:5], 0.1 * limits[:5])
     np.testing.assert_allclose(master.deadband_nm[:5], 0.1 * limits[:5])
+
+
+def test_drive_output_is_the_fig3_deadband(master):
+    w = master.friction.deadband_nm
+    tau = np.array([0.5 * w[0], -2.0 * w[1], 3.0 * w[2], 0.0, -w[4], 0.0])
+    expected = np.array([0.0, -w[1], 2.0 * w[2], 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(master.friction.drive_output(tau), expected)
 
 
 @pytest.mark.parametrize("joint", range(5))
@@ -65,7 +73,7 @@ def test_friction_disabled_small_torque_moves(frictionless):
 
 
 def test_per_joint_static_override():
-    cfg = FrictionConfig(static_nm=(0.2, 0.2, 0.2, 0.05, 0.05, 0.0))
+    cfg = FrictionConfig(static_nm=(0.2, 0.2, 0.2, 0.05, 0.05, 0.0), actuator_deadband_fraction=0.0)
     with KraftMasterSim(MasterSiteConfig(friction=cfg)) as sim:
         np.testing.assert_allclose(sim.deadband_nm, cfg.static_nm)
         assert _hold(sim, np.array([0.3, 0, 0, 0, 0, 0]), 200)[0] > 0.01

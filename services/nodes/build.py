@@ -55,7 +55,9 @@ def build_slave_arm(config) -> ArmNode:
 def build_master_control(config) -> MasterControlNode:
     model = kraft_master()
     ctl = config.control
-    preload = kraft_default_preload(model.effort_limit_nm) if ctl.preload else None
+    preload = None
+    if ctl.preload:
+        preload = kraft_default_preload(model.effort_limit_nm, fractions=ctl.preload_fractions)
     controller = MasterController(
         model,
         ctl.gains.master_gains,

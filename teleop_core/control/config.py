@@ -26,5 +26,12 @@ class ControlConfig(BaseModel):
     )
     slave_limits: LimitsConfig = Field(default_factory=LimitsConfig)
     preload: bool = True
+    #: Preload per joint as a fraction of its torque limit. The paper used 10%, and 5% on
+    #: wrist pitch and yaw "to avoid a chattering at the switching line"; the PLF here has a
+    #: linear blend zone around zero instead of a switch, so the wrist gets the full 10% that
+    #: its drive deadband needs (no chatter: tests/test_closed_loop.py).
+    preload_fractions: tuple[float, float, float, float, float, float] = (
+        0.10, 0.10, 0.10, 0.10, 0.10, 0.0,
+    )
     orientation: Literal["euler_params", "euler_zyz"] = "euler_params"
     elbow_target_m: tuple[float, float, float] | None = None
