@@ -148,7 +148,7 @@ SCENARIOS: dict[str, Scenario] = {
         ),
         Scenario(
             "demo",
-            "free space, contact with the wall and holding, then letting go (~10 s)",
+            "free space, contact with the wall and holding, back off, let go (~11.5 s)",
             (
                 Segment(0.5, phase="settle"),
                 Segment(3.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), orbit_radius_m=0.06,
@@ -156,7 +156,8 @@ SCENARIOS: dict[str, Scenario] = {
                 Segment(2.0, (PUSH_M, 0.0, 0.0), phase="approach"),
                 Segment(0.5, (PUSH_M, 0.0, 0.0), phase="approach"),
                 Segment(2.0, (PUSH_M, 0.0, 0.0), phase="hold"),
-                Segment(2.0, (PUSH_M, 0.0, 0.0), grip=0.0, phase="release"),
+                Segment(1.5, (0.02, 0.0, 0.02), phase="approach"),
+                Segment(2.0, (0.02, 0.0, 0.02), grip=0.0, phase="release"),
             ),
         ),
     )

@@ -1,0 +1,46 @@
+"""Terminal output of a run: the summary table (rich)."""
+
+from __future__ import annotations
+
+from rich.console import Console
+from rich.table import Table
+
+from services.summary import THRESHOLDS
+
+__all__ = ["print_summary"]
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def print_summary(summary: dict, console: Console | None = None) -> None:
+    console = console or Console()
+    title = f"{summary['scenario']} · clock {summary['clock']} · {summary['ticks']} ticks"
+    table = Table(title=title)
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    table.add_column("bound", justify="right")
+    table.add_column("", justify="center")
+    for name, value in summary["metrics"].items():
+        bound = THRESHOLDS.get(name)
+        ok = "" if bound is None or value is None else ("✓" if value <= bound else "✗")
+        table.add_row(name, _fmt(value), _fmt(bound), ok)
+    console.print(table)
+    loops = Table(title="loops")
+    for col in ("loop", "ticks", "period p50 µs", "period p99 µs", "compute p50 µs", "misses"):
+        loops.add_column(col, justify="right")
+    for name, st in summary["loops"].items():
+        loops.add_row(
+            name, _fmt(st["ticks"]), _fmt(st["period_p50_us"]), _fmt(st["period_p99_us"]),
+            _fmt(st["compute_p50_us"]), _fmt(st["deadline_misses"]),
+        )
+    console.print(loops)
+    if summary["rejected"]:
+        console.print(f"rejected: {summary['rejected']}")
+    states = ", ".join(f"{s['tick']}:{s['side']} {s['change']}" for s in summary["states"])
+    console.print(f"states: {states}")
