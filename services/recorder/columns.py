@@ -1,0 +1,128 @@
+"""Columns of one batch of ticks: what :class:`~services.recorder.sink.RerunSink` sends with
+``send_columns`` (one call per entity, all rows of the batch at once).
+
+Pure functions of numpy arrays that return ``(entity path, component columns)`` pairs; the
+time columns are built once per batch by :func:`time_columns`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+
+import numpy as np
+import rerun as rr
+
+from services.recorder import paths
+from teleop_core.messages import SafetyState
+from teleop_core.metrics import orientation_errors
+
+__all__ = [
+    "derived_columns",
+    "joint_columns",
+    "pose_columns",
+    "record_columns",
+    "state_change_columns",
+    "time_columns",
+]
+
+Columns = list[tuple[str, list]]
+
+
+def time_columns(ticks: np.ndarray, period_s: float, wall_ns: np.ndarray) -> list:
+    """``tick`` (sequence), ``sim_time`` (duration, tick × period) and ``wall_time``."""
+    return [
+        rr.TimeColumn(paths.TIMELINE_TICK, sequence=ticks),
+        rr.TimeColumn(paths.TIMELINE_SIM, duration=ticks * period_s),
+        rr.TimeColumn(paths.TIMELINE_WALL, timestamp=wall_ns.astype("datetime64[ns]")),
+    ]
+
+
+def record_columns(arrays: Mapping[str, np.ndarray], phase: np.ndarray) -> Columns:
+    """Every record field except ``tick`` (the timeline) as float64 Scalars, plus the phase."""
+    out: Columns = []
+    for name, arr in arrays.items():
+        if name == "tick":
+            continue
+        data = np.asarray(arr, dtype=np.float64)
+        for path, start, stop in paths.field_entity(name):
+            part = data if data.ndim == 1 else data[:, start:stop]
+            out.append((path, rr.Scalars.columns(scalars=np.ascontiguousarray(part))))
+    out.append((paths.PHASE, rr.AnyValues.columns(phase=[str(p) for p in phase])))
+    return out
+
+
+def _unit_or_identity(eps: np.ndarray) -> np.ndarray:
+    """Rows of Euler parameters for display; all-zero rows (no pose yet) become identity."""
+    norm = np.linalg.norm(eps, axis=1)
+    out = eps.copy()
+    out[norm < 1e-9] = (0.0, 0.0, 0.0, 1.0)
+    return out
+
+
+def pose_columns(arrays: Mapping[str, np.ndarray]) -> Columns:
+    """Tool poses in the common frame (slave space) and the operator target (master space)."""
+    out: Columns = []
+    for path, x, eps in (
+        (paths.TOOL_SLAVE, "x_s", "eps_s"),
+        (paths.TOOL_MASTER, "x_m", "eps_m"),
+    ):
+        if x in arrays and eps in arrays:
+            out.append((path, rr.Transform3D.columns(
+                translation=arrays[x], quaternion=_unit_or_identity(arrays[eps]))))
+    if "target_m" in arrays:
+        out.append((paths.OPERATOR_TARGET,
+                    rr.Transform3D.columns(translation=arrays["target_m"])))
+    return out
+
+
+def joint_columns(side: str, joints: list, q: np.ndarray) -> Columns:
+    """Animated URDF joint transforms (named frames) of one arm: ``joints[i]`` ↔ ``q[:, i]``."""
+    return [
+        (paths.joint_path(side, joint.name),
+         joint.compute_transform_columns(q[:, i].tolist(), clamp=False))
+        for i, joint in enumerate(joints)
+    ]
+
+
+def derived_columns(arrays: Mapping[str, np.ndarray], force_scale: float) -> Columns:
+    """Plots derived from the records: |x_s − x_m| (mm), |δε̂| (eq. 15), and
+    ``|F_hand|`` against ``α s |F_contact|`` (eq. 31 predicts them equal in steady contact)."""
+    out: Columns = []
+    if "x_s" in arrays and "x_m" in arrays:
+        err = np.linalg.norm(arrays["x_s"] - arrays["x_m"], axis=1) * 1000.0
+        out.append((paths.POSITION_ERROR, rr.Scalars.columns(scalars=err)))
+    if "eps_s" in arrays and "eps_m" in arrays:
+        ori = orientation_errors(arrays["eps_m"], arrays["eps_s"])
+        out.append((paths.ORIENTATION_ERROR, rr.Scalars.columns(scalars=ori)))
+    if "hand_wrench_m" in arrays and "wrench_s" in arrays:
+        forces = np.column_stack([
+            np.linalg.norm(arrays["hand_wrench_m"][:, :3], axis=1),
+            force_scale * np.linalg.norm(arrays["wrench_s"][:, :3], axis=1),
+        ])
+        out.append((paths.FORCE_NORMS, rr.Scalars.columns(scalars=forces)))
+    return out
+
+
+def state_label(value: int) -> str:
+    try:
+        return SafetyState(int(value)).name
+    except ValueError:
+        return f"STATE_{int(value)}"
+
+
+def changes(values: np.ndarray, previous) -> np.ndarray:
+    """Indices of the rows whose value differs from the row before (``previous`` before 0)."""
+    if values.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    first = previous is None or values[0] != previous
+    rest = np.nonzero(values[1:] != values[:-1])[0] + 1
+    return np.concatenate([[0], rest]) if first else rest
+
+
+def state_change_columns(
+    ticks: np.ndarray, values: np.ndarray, previous, label=str
+) -> Iterator[tuple[np.ndarray, list]]:
+    """(change ticks, StateChange columns) of the rows where ``values`` changes, or nothing."""
+    idx = changes(values, previous)
+    if idx.size:
+        yield ticks[idx], rr.StateChange.columns(state=[label(v) for v in values[idx]])

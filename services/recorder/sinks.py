@@ -1,0 +1,113 @@
+"""Where a recording goes: a spawned native viewer, a web viewer served on this machine, an
+.rrd file, any combination (:class:`SinkConfig`), and the processes that serve them.
+
+* ``spawn``: the native viewer (``rerun`` executable of the installed package), spawned with
+  its gRPC server on ``127.0.0.1:viewer_port``; the recording streams to it over gRPC.
+* ``web``: ``rerun --serve-web --bind <bind>`` started as a child process: it hosts the web
+  viewer (HTML + wasm shipped inside the installed ``rerun-sdk`` wheel, nothing fetched from
+  the network) on ``http://<bind>:web_port`` and a gRPC proxy on ``web_grpc_port`` that the
+  recording streams to. The child is ended by :meth:`SinkProcesses.close`.
+* ``rrd_path``: an .rrd file (overwritten), with its footer written on close.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import rerun as rr
+from pydantic import BaseModel, ConfigDict, Field
+
+__all__ = ["SinkConfig", "SinkProcesses", "open_sinks", "rerun_executable"]
+
+
+class SinkConfig(BaseModel):
+    """Sinks of one recorder (ports are TCP ports on ``bind``, loopback by default)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    spawn: bool = False
+    web: bool = False
+    rrd_path: str | None = None
+    bind: str = "127.0.0.1"
+    viewer_port: int = Field(9876, ge=1, le=65535)
+    web_port: int = Field(9090, ge=1, le=65535)
+    web_grpc_port: int = Field(9877, ge=1, le=65535)
+    memory_limit: str = "25%"
+
+    @property
+    def web_url(self) -> str:
+        """The page to open in a browser (the viewer connects to the gRPC proxy itself)."""
+        return f"http://{self.bind}:{self.web_port}/?url={self.web_grpc_url}"
+
+    @property
+    def web_grpc_url(self) -> str:
+        return f"rerun+http://{self.bind}:{self.web_grpc_port}/proxy"
+
+    @property
+    def any(self) -> bool:
+        return self.spawn or self.web or self.rrd_path is not None
+
+
+def rerun_executable() -> str:
+    """The ``rerun`` CLI of the installed rerun-sdk (next to this interpreter first)."""
+    beside = Path(sys.executable).with_name("rerun")
+    if beside.exists():
+        return str(beside)
+    found = shutil.which("rerun")
+    if found is None:
+        raise FileNotFoundError("the rerun executable (rerun-sdk's CLI) is not on PATH")
+    return found
+
+
+def web_command(config: SinkConfig, inputs: list[str] | None = None) -> list[str]:
+    """``rerun [inputs] --serve-web`` bound to ``config.bind`` (no browser is opened)."""
+    return [
+        rerun_executable(), *(inputs or []), "--serve-web", "--bind", config.bind,
+        "--port", str(config.web_grpc_port), "--web-viewer-port", str(config.web_port),
+        "--server-memory-limit", config.memory_limit,
+    ]
+
+
+class SinkProcesses:
+    """Child processes started for the sinks (the web server); the spawned native viewer is
+    detached on purpose: it outlives the recorder, as a viewer should."""
+
+    def __init__(self) -> None:
+        self.web: subprocess.Popen | None = None
+
+    def start_web(self, config: SinkConfig) -> None:
+        self.web = subprocess.Popen(
+            web_command(config), stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )
+
+    def close(self, timeout_s: float = 5.0) -> None:
+        if self.web is not None and self.web.poll() is None:
+            self.web.terminate()
+            try:
+                self.web.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                self.web.kill()
+                self.web.wait(timeout_s)
+        self.web = None
+
+
+def open_sinks(rec: rr.RecordingStream, config: SinkConfig) -> SinkProcesses:
+    """Attach the sinks of ``config`` to ``rec`` (replacing any it had)."""
+    procs = SinkProcesses()
+    sinks: list = []
+    if config.rrd_path is not None:
+        Path(config.rrd_path).parent.mkdir(parents=True, exist_ok=True)
+        sinks.append(rr.FileSink(config.rrd_path))
+    if config.spawn:
+        rec.spawn(port=config.viewer_port, connect=False, memory_limit=config.memory_limit)
+        sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{config.viewer_port}/proxy"))
+    if config.web:
+        procs.start_web(config)
+        sinks.append(rr.GrpcSink(config.web_grpc_url))
+    if sinks:
+        rec.set_sinks(*sinks)
+    return procs
