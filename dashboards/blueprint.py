@@ -1,0 +1,138 @@
+"""The teleop dashboard: a Rerun blueprint built from one small function per view.
+
+Top row: the two sites side by side, each in its own 3D view because the master's and the
+slave's bases are separate worlds: the Kraft master with the operator's target (master base
+frame), and the iiwa slave with the table, the wall, its tool frame and the master's tool
+mapped into the common frame. Bottom row: tabs of time series (tracking error Δx, δε̂,
+operator force against the scaled contact force, joint torques, Lyapunov value, loop timing,
+RTT, gains and states) and the text log of transitions, rejections and recorder events.
+
+Entity paths come from :mod:`services.recorder.paths`; the blueprint is sent inside the
+recording by ``RerunSink(..., blueprint=teleop_blueprint())``.
+"""
+
+from __future__ import annotations
+
+import rerun.blueprint as rrb
+
+from services.recorder import paths
+
+__all__ = [
+    "event_log_view",
+    "force_view",
+    "loop_timing_view",
+    "lyapunov_view",
+    "master_view",
+    "orientation_error_view",
+    "rtt_view",
+    "slave_view",
+    "states_view",
+    "teleop_blueprint",
+    "torque_view",
+    "tracking_error_view",
+]
+
+_HIDDEN = rrb.EntityBehavior(visible=False)
+
+
+def master_view() -> rrb.Spatial3DView:
+    """The Kraft master (URDF, live joints), its tool axes and the operator's target."""
+    return rrb.Spatial3DView(
+        origin=paths.MASTER, name="Master site (master base frame)",
+        overrides={f"{paths.MASTER}/kraft_master/collision_geometries": _HIDDEN},
+    )
+
+
+def slave_view() -> rrb.Spatial3DView:
+    """The iiwa slave (URDF, live joints), table and wall, both tools in the common frame."""
+    return rrb.Spatial3DView(
+        origin=paths.SLAVE, name="Slave site (common frame)",
+        overrides={f"{paths.SLAVE}/lbr_iiwa/collision_geometries": _HIDDEN},
+    )
+
+
+def tracking_error_view() -> rrb.TimeSeriesView:
+    """Δx = x_s − x_m (m, common frame), the slave's coupling error."""
+    return rrb.TimeSeriesView(origin="/records/e_s/dx", name="Δx (m)")
+
+
+def orientation_error_view() -> rrb.TimeSeriesView:
+    """δε̂ (eq. 15), the Euler-parameter orientation error."""
+    return rrb.TimeSeriesView(origin="/records/e_s/deps", name="δε̂")
+
+
+def error_norms_view() -> rrb.TimeSeriesView:
+    return rrb.TimeSeriesView(
+        origin="/plots", contents=[paths.POSITION_ERROR, paths.ORIENTATION_ERROR],
+        name="|x_s − x_m| (mm), |δε̂|",
+    )
+
+
+def force_view() -> rrb.TimeSeriesView:
+    """|F_hand| against α·s·|F_contact|: equal in steady contact (eq. 31)."""
+    return rrb.TimeSeriesView(origin=paths.FORCE_NORMS, name="Operator vs contact force (N)")
+
+
+def force_components_view() -> rrb.TimeSeriesView:
+    return rrb.TimeSeriesView(
+        origin="/records",
+        contents=["/records/hand_wrench_m/force", "/records/wrench_s/force"],
+        name="F_hand (master base), F_contact (slave base)",
+    )
+
+
+def torque_view(side: str) -> rrb.TimeSeriesView:
+    """Commanded joint torques (N·m) of ``side`` ("master" or "slave")."""
+    suffix = {"master": "m", "slave": "s"}[side]
+    return rrb.TimeSeriesView(origin=f"/records/tau_{suffix}", name=f"τ {side} (N·m)")
+
+
+def lyapunov_view() -> rrb.TimeSeriesView:
+    """L (eq. 46) where it was computed."""
+    return rrb.TimeSeriesView(origin=paths.LYAPUNOV, name="Lyapunov L (J)")
+
+
+def loop_timing_view() -> rrb.TimeSeriesView:
+    """Loop period and compute time of every loop (µs)."""
+    return rrb.TimeSeriesView(origin=paths.LOOPS, name="Loop period / compute (µs)")
+
+
+def rtt_view() -> rrb.TimeSeriesView:
+    """Round-trip time of the pose echo (ticks)."""
+    return rrb.TimeSeriesView(origin="/records/rtt_ticks", name="RTT (ticks)")
+
+
+def gains_view() -> rrb.TimeSeriesView:
+    return rrb.TimeSeriesView(
+        origin="/records", contents=["/records/gain_m", "/records/gain_s"],
+        name="Gain scale master / slave",
+    )
+
+
+def states_view() -> rrb.StateTimelineView:
+    """Safety state of each side and the operator script's phase, as lanes."""
+    return rrb.StateTimelineView(origin="/states", name="States and phase")
+
+
+def event_log_view() -> rrb.TextLogView:
+    """State transitions, rejected messages, recorder gaps."""
+    return rrb.TextLogView(origin=paths.EVENTS, name="Events")
+
+
+def teleop_blueprint() -> rrb.Blueprint:
+    """The whole dashboard (see the module docstring)."""
+    plots = rrb.Horizontal(
+        rrb.Tabs(tracking_error_view(), orientation_error_view(), error_norms_view(),
+                 name="Tracking"),
+        rrb.Tabs(force_view(), force_components_view(), torque_view("master"),
+                 torque_view("slave"), name="Forces"),
+        rrb.Tabs(states_view(), gains_view(), lyapunov_view(), loop_timing_view(),
+                 rtt_view(), name="System"),
+        event_log_view(),
+        column_shares=[3, 3, 3, 2],
+    )
+    return rrb.Blueprint(
+        rrb.Vertical(rrb.Horizontal(master_view(), slave_view()), plots, row_shares=[3, 2]),
+        rrb.TimePanel(timeline=paths.TIMELINE_SIM),
+        collapse_panels=True,
+    )

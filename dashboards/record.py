@@ -1,0 +1,86 @@
+"""Record a finished run (records in memory) into a Rerun recording, batch by batch, exactly
+as the recorder service does live: scene, configuration, rows, transitions, loop timing and
+the Lyapunov value. Used by tests, by ``teleop`` commands that save a run, and by the report
+when it is given a run that has no recording yet.
+"""
+
+from __future__ import annotations
+
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from dashboards.blueprint import teleop_blueprint
+from services.recorder import RerunSink, SinkConfig
+from services.records import Records
+from sim_hw.kraft_urdf import kraft_urdf_path
+
+__all__ = ["APPLICATION_ID", "RecordStats", "open_sink", "record_records", "record_reference"]
+
+APPLICATION_ID = "teleop"
+
+
+@dataclass(frozen=True)
+class RecordStats:
+    recording_id: str
+    rows: int
+    gaps: int
+    dropped: int
+    errors: int
+
+
+def open_sink(config, sinks: SinkConfig, recording_id: str | None = None) -> RerunSink:
+    """A sink for a run of ``config`` (a ``CellConfig``) with the teleop blueprint, the
+    scene (both URDFs, environment) and the configuration already logged."""
+    sink = RerunSink(
+        APPLICATION_ID, recording_id or uuid.uuid4().hex, sinks,
+        period_s=1.0 / config.run.rate_hz,
+        force_scale=config.control.gains.alpha * config.mapping.scale,
+        blueprint=teleop_blueprint(),
+    )
+    sink.log_scene(kraft_urdf_path(), config.slave_site.urdf_path(),
+                   config.slave_site.environment)
+    sink.log_config(config.model_dump_json())
+    return sink
+
+
+def record_records(
+    sink: RerunSink, rec: Records, config=None, *, batch_ticks: int = 1000,
+    compute_ns: dict[str, list[int]] | None = None, lyapunov_stride: int = 10,
+) -> None:
+    """Feed ``rec`` to ``sink`` in batches of ``batch_ticks`` rows, then its transitions,
+    the loops' compute times and (with ``config``) L every ``lyapunov_stride`` ticks."""
+    for k in range(0, rec.n, batch_ticks):
+        rows = {name: arr[k:k + batch_ticks] for name, arr in rec.arrays.items()}
+        sink.log_rows(rows, rec.phase[k:k + batch_ticks], int(rec.arrays["tick"][k]))
+    for t in rec.transitions:
+        sink.log_transition(t.tick, t.side, t.change)
+    ticks = rec.arrays["tick"]
+    for name, ns in (compute_ns or {}).items():
+        sink.log_loop_stats(name, ticks[:len(ns)], compute_ns=ns)
+    if config is not None and lyapunov_stride > 0 and rec.n:
+        from services.summary import lyapunov_series
+
+        idx = np.arange(0, rec.n, lyapunov_stride)
+        sink.log_lyapunov(ticks[idx], lyapunov_series(rec, config, idx))
+
+
+def record_reference(
+    config, rrd_path: str | Path, *, recording_id: str | None = None, batch_ticks: int = 1000,
+):
+    """Run the one-process reference loop of ``config`` and record it into ``rrd_path``.
+    Returns ``(ReferenceRun, RecordStats)``."""
+    from services.local import run_reference
+
+    run = run_reference(config)
+    sink = open_sink(config, SinkConfig(rrd_path=str(rrd_path)), recording_id)
+    try:
+        record_records(sink, run.records, config, batch_ticks=batch_ticks,
+                       compute_ns=run.compute_ns)
+    finally:
+        sink.close()
+    stats = RecordStats(sink.rec.get_recording_id() or "", sink.rows_logged, sink.gaps,
+                        sink.dropped, sink.errors)
+    return run, stats
