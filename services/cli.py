@@ -77,27 +77,100 @@ def sim(
         write_summary(summary, summary_json)
 
 
+ClockOpt = Annotated[
+    str | None, typer.Option("--clock", help="sim (lockstep, deterministic) or realtime.")
+]
+
+
+def _networked(cfg, summary_json: Path | None, echo_logs: bool) -> None:
+    from rich.progress import Progress
+
+    from services.display import print_summary
+    from services.orchestrator import run_cell
+    from services.summary import build_summary, check_thresholds, write_summary
+
+    echo = typer.echo if echo_logs else None
+    with Progress(transient=True) as progress:
+        task = progress.add_task(f"{cfg.run.scenario} ({cfg.run.clock})", total=None)
+
+        def on_progress(done: int, total: int) -> None:
+            progress.update(task, completed=done, total=total)
+
+        run = run_cell(cfg, echo=echo, on_progress=on_progress)
+    loops = {name: final.get("loop", {}) for name, final in sorted(run.finals.items())}
+    rejected = {name: final.get("rejected", {}) for name, final in sorted(run.finals.items())}
+    summary = build_summary(run.records, cfg, loops, rejected)
+    print_summary(summary)
+    typer.echo(f"{run.records.n} ticks in {run.wall_s:.1f} s wall; exit codes {run.exit_codes}")
+    if summary_json is not None:
+        write_summary(summary, summary_json)
+    problems = [] if run.ok else [f"processes: {run.exit_codes}, complete: {run.complete}"]
+    problems += check_thresholds(summary)
+    if problems:
+        if not run.ok:
+            for name, lines in run.logs.items():
+                for line in lines[-20:]:
+                    typer.echo(f"[{name}] {line}", err=True)
+        typer.echo("FAILED: " + "; ".join(problems), err=True)
+        raise typer.Exit(1)
+
+
 @app.command()
 def demo(
     config: ConfigOpt = None,
+    clock: ClockOpt = None,
+    scenario: ScenarioOpt = None,
+    summary_json: SummaryOpt = None,
+    logs: Annotated[bool, typer.Option("--logs", help="Stream the services' logs.")] = False,
+) -> None:
+    """The main job: four processes over Zenoh run the demo scenario and print its summary.
+
+    Free space, wall contact, let go; lockstep by default. Exits non-zero when a process
+    fails or a metric is outside its bound.
+    """
+    cfg = _load(config, **{"run.clock": clock, "run.scenario": scenario})
+    _networked(cfg, summary_json, logs)
+
+
+@app.command()
+def up(
+    config: ConfigOpt = None,
+    clock: ClockOpt = None,
+    scenario: ScenarioOpt = None,
     summary_json: SummaryOpt = None,
 ) -> None:
-    """The main job: the default scripted scenario (free space, wall contact, let go)."""
-    from services.display import print_summary
-    from services.local import run_reference
-    from services.summary import build_summary, check_thresholds, loop_stats, write_summary
+    """Start the four services as separate OS processes on loopback and stream their logs.
+
+    No router; all are stopped on Ctrl-C or when one dies.
+    """
+    cfg = _load(config, **{"run.clock": clock, "run.scenario": scenario})
+    _networked(cfg, summary_json, echo_logs=True)
+
+
+@app.command("run")
+def run_one(
+    name: Annotated[str, typer.Argument(help="master | slave | master-hw | slave-hw")],
+    config: ConfigOpt = None,
+    clock: ClockOpt = None,
+) -> None:
+    """Run one service (for a deployment on several machines)."""
+    from services.run import run_service
+
+    cfg = _load(config, **{"run.clock": clock})
+    raise typer.Exit(run_service(name, cfg))
+
+
+config_app = typer.Typer(help="Configuration.", no_args_is_help=True)
+app.add_typer(config_app, name="config")
+
+
+@config_app.command("show")
+def config_show(config: ConfigOpt = None) -> None:
+    """Print the effective configuration (file, then TELEOP__* environment, then flags)."""
+    import json
 
     cfg = _load(config)
-    run = run_reference(cfg)
-    loops = {name: loop_stats(name, ns) for name, ns in run.compute_ns.items()}
-    summary = build_summary(run.records, cfg, loops)
-    print_summary(summary)
-    if summary_json is not None:
-        write_summary(summary, summary_json)
-    failures = check_thresholds(summary)
-    if failures:
-        typer.echo("FAILED: " + "; ".join(failures), err=True)
-        raise typer.Exit(1)
+    typer.echo(json.dumps(cfg.model_dump(mode="json"), indent=2))
 
 
 if __name__ == "__main__":  # pragma: no cover

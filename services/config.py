@@ -9,6 +9,7 @@ Unknown fields are errors, and every error names its field.
 
 from __future__ import annotations
 
+import json
 import os
 import tomllib
 from pathlib import Path
@@ -42,6 +43,16 @@ class RunConfig(BaseModel):
     rate_hz: PositiveFloat = 1000.0
     delay_ticks: PositiveInt = 1
     max_ticks: PositiveInt | None = None
+    #: Lockstep: how long a loop waits for a message of the current tick from a live peer
+    #: before it proceeds without it (a frozen process); never reached in a healthy run.
+    lockstep_timeout_s: PositiveFloat = 5.0
+    #: How long services wait for the others' presence before tick 0.
+    startup_timeout_s: PositiveFloat = 30.0
+    #: Realtime: the hardware applies its safe command when the newest torque command is
+    #: older than this many ticks.
+    hw_watchdog_ticks: PositiveInt = 20
+    #: Realtime: SCHED_FIFO priority for the loops (None: normal scheduling).
+    realtime_priority: int | None = Field(default=None, ge=1, le=99)
 
 
 class CellConfig(BaseModel):
@@ -78,13 +89,15 @@ def load_config(
     overrides: dict[str, Any] | None = None,
     environ: dict[str, str] | None = None,
 ) -> CellConfig:
-    """File, then ``TELEOP__SECTION__FIELD`` environment variables, then ``overrides``
+    """File (TOML, or JSON for ``*.json``), then ``TELEOP__SECTION__FIELD`` environment
+    variables, then ``overrides``
     (dotted keys such as ``"run.delay_ticks"``). Raises :class:`ConfigError` naming the field."""
     data: dict[str, Any] = {}
     if path is not None:
         try:
-            data = tomllib.loads(Path(path).read_text())
-        except (OSError, tomllib.TOMLDecodeError) as exc:
+            text = Path(path).read_text()
+            data = json.loads(text) if str(path).endswith(".json") else tomllib.loads(text)
+        except (OSError, ValueError) as exc:
             raise ConfigError(f"{path}: {exc}") from None
     env = os.environ if environ is None else environ
     for key, text in sorted(env.items()):

@@ -83,8 +83,34 @@ class PybulletArm(ArmHardware):
             self._state = ArmState(self._tick, q, qd, self._measured_wrench())
         return self._state
 
+    def brake(self, q) -> None:
+        """Hold the joints at ``q`` with the drives' full effort (a real arm's brakes), until
+        :meth:`release_brake`; torque commands are ignored meanwhile."""
+        self._brake_q = as_array("q", q, (self.dof,)).tolist()
+
+    def release_brake(self) -> None:
+        if getattr(self, "_brake_q", None) is not None:
+            self._brake_q = None
+            self._set_motors(self._body, self._joints, pybullet.VELOCITY_CONTROL,
+                             targetVelocities=self._zeros, forces=self._zeros)
+
+    @property
+    def braked(self) -> bool:
+        return getattr(self, "_brake_q", None) is not None
+
     def step(self) -> None:
         body, joints = self._body, self._joints
+        if self.braked:
+            self._set_motors(body, joints, pybullet.POSITION_CONTROL,
+                             targetPositions=self._brake_q,
+                             forces=self.effort_limit_nm.tolist())
+            for _ in range(self._physics.substeps):
+                self._step_simulation()
+                self._substep_done()
+            self._tick += 1
+            self._step_done()
+            self._state = None
+            return
         for _ in range(self._physics.substeps):
             q, qd = self._joint_states()
             tau = self._tau_cmd + self._substep_torque(q, qd)
@@ -102,6 +128,7 @@ class PybulletArm(ArmHardware):
             raise ValueError(f"q0: outside the joint limits [{lo}, {hi}]")
         for j, v in zip(self._joints, q0, strict=True):
             self._client.resetJointState(self._body, j, float(v), 0.0)
+        self.release_brake()
         self._reset_interface()
         self._on_reset()
         self._state = None

@@ -1,0 +1,178 @@
+"""``teleop up`` / ``teleop demo``: the four services as separate OS processes on loopback.
+
+The orchestrator opens its own Zenoh session as the hub the services connect to (peer mode,
+no router, multicast scouting off; gossip then links the services to each other directly),
+writes each service's effective configuration to a JSON file, starts
+``python -m services.run NAME --config FILE`` for each, streams their logs with a prefix,
+collects their telemetry into :class:`~services.records.Records`, and stops them all on
+Ctrl-C or as soon as one of them fails.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from services.nodes import build
+from services.procs import SERVICES
+from services.records import Records
+from services.telemetry import RecordAssembler, decode_batch
+from services.transport import Transport, ZenohConfig
+
+__all__ = ["CellRun", "free_port", "run_cell"]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass
+class CellRun:
+    records: Records
+    finals: dict[str, dict]
+    exit_codes: dict[str, int]
+    complete: bool
+    wall_s: float
+    logs: dict[str, list[str]] = field(default_factory=dict)
+    telemetry_rejected: int = 0
+
+    @property
+    def ok(self) -> bool:
+        return self.complete and all(code == 0 for code in self.exit_codes.values())
+
+
+def _service_config(config, hub: str) -> dict:
+    transport = config.transport.model_copy(update={
+        "mode": "peer", "connect": [hub], "listen": ["tcp/127.0.0.1:0"],
+    })
+    return config.model_copy(update={"transport": transport}).model_dump(mode="json")
+
+
+def _pump(name: str, stream, sink: list[str], echo: Callable[[str], None] | None) -> None:
+    for line in iter(stream.readline, ""):
+        line = line.rstrip("\n")
+        sink.append(line)
+        if echo is not None:
+            echo(f"[{name}] {line}")
+
+
+def _spawn(name: str, path: Path, logs, echo) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "services.run", name, "--config", str(path)],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+    )
+    logs[name] = []
+    threading.Thread(target=_pump, args=(name, proc.stdout, logs[name], echo),
+                     daemon=True).start()
+    return proc
+
+
+def run_cell(
+    config,
+    *,
+    echo: Callable[[str], None] | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
+    services: tuple[str, ...] = SERVICES,
+    control: Callable[[dict[str, subprocess.Popen], CellRun], None] | None = None,
+    timeout_s: float = 600.0,
+) -> CellRun:
+    """Run the cell's four services to the end of the scenario and collect their records.
+
+    ``control(procs, run)`` (tests, fault injection) runs in a thread beside the processes.
+    """
+    port = free_port()
+    hub = f"tcp/127.0.0.1:{port}"
+    hub_cfg = config.transport.model_copy(update={"mode": "peer", "listen": [hub], "connect": []})
+    scenario = build.scenario_of(config)
+    n = config.run.max_ticks or scenario.ticks(1.0 / config.run.rate_hz)
+    assembler = RecordAssembler(n, 6, 7)
+    lock = threading.Lock()
+    rejected = [0]
+
+    def on_batch(payload: bytes) -> None:
+        try:
+            batch = decode_batch(payload)
+        except ValueError:
+            rejected[0] += 1
+            return
+        with lock:
+            assembler.add(batch)
+        if on_progress is not None and batch.service == "slave":
+            on_progress(min(batch.start_tick + batch.n, n), n)
+
+    logs: dict[str, list[str]] = {}
+    procs: dict[str, subprocess.Popen] = {}
+    t0 = time.monotonic()
+    with Transport(ZenohConfig.model_validate(hub_cfg.model_dump())) as hub_transport, \
+            tempfile.TemporaryDirectory(prefix="teleop-") as tmp:
+        hub_transport.subscribe(hub_transport.keys.prefix + "/" + config.cell + "/*/telemetry/*",
+                                on_batch)
+        path = Path(tmp) / "cell.json"
+        path.write_text(json.dumps(_service_config(config, hub)))
+        try:
+            for name in services:
+                procs[name] = _spawn(name, path, logs, echo)
+            run = CellRun(assembler.records, assembler.finals, {}, False, 0.0, logs)
+            if control is not None:
+                threading.Thread(target=control, args=(procs, run), daemon=True).start()
+            _wait_all(procs, t0 + timeout_s)
+        except KeyboardInterrupt:
+            _terminate(procs)
+            raise
+        finally:
+            _terminate(procs)
+        _drain_telemetry(assembler, lock)
+    with lock:
+        records = assembler.finish()
+    return CellRun(records, dict(assembler.finals), {k: p.returncode for k, p in procs.items()},
+                   assembler.complete(), time.monotonic() - t0, logs, rejected[0])
+
+
+def _wait_all(procs: dict[str, subprocess.Popen], deadline: float) -> None:
+    """Until every process exited; the first failure (non-zero, not killed by a test)
+    stops the others."""
+    while True:
+        codes = {k: p.poll() for k, p in procs.items()}
+        if all(c is not None for c in codes.values()):
+            return
+        if any(c not in (None, 0) and c > 0 for c in codes.values()):
+            _terminate(procs)
+            return
+        if time.monotonic() > deadline:
+            _terminate(procs)
+            return
+        time.sleep(0.05)
+
+
+def _terminate(procs: dict[str, subprocess.Popen]) -> None:
+    for p in procs.values():
+        if p.poll() is None:
+            p.terminate()
+    for p in procs.values():
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def _drain_telemetry(assembler: RecordAssembler, lock: threading.Lock, wait_s: float = 1.0):
+    """The last batches travel after the processes exit: give them a moment."""
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline:
+        with lock:
+            if assembler.complete() and len(assembler.finals) == len(assembler.filled):
+                return
+        time.sleep(0.02)

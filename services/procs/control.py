@@ -1,0 +1,158 @@
+"""The controller services ``master`` and ``slave``: one node, one loop, paced by its hw.
+
+Per tick k: take ``hw/joint_state`` of tick k from this site's hardware, take the peer's
+pose — in lockstep exactly the newest one of tick ≤ k − d (the configured cross-site
+delay), in realtime the newest received — run the node (safety machine, law, limits) and
+publish ``hw/torque_cmd`` and this side's ``pose``.
+
+In lockstep a controller waits for the peer pose of tick k − d while the peer is present;
+when the peer's liveliness token is gone it stops waiting, the pose goes stale and the
+safety machine moves to HOLD/FADE after ``safety.stale_ticks`` ticks, exactly as the
+one-process reference would with the peer silent. In realtime the age of the peer pose is
+measured on the receiver's clock (no clock sync between machines).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+from services.nodes import build
+from services.procs.runtime import ServiceRuntime
+from services.procs.timing import LoopStats
+from services.wire import pose_msg, sample_of, torque_msg
+from teleop_core.messages import JointState, PeerPose
+
+__all__ = ["main"]
+
+log = logging.getLogger(__name__)
+
+
+class _PeerBuffer:
+    """Received peer poses by tick; ``at(tick)`` is the newest one of tick ≤ ``tick``."""
+
+    def __init__(self, inbox) -> None:
+        self.inbox = inbox
+        self._pending: list = []
+        self.latest = None  # (rx_ns, msg)
+        self.lagging = False
+
+    def pull(self) -> None:
+        for item in self.inbox.box.drain():
+            self._pending.append(item)
+            self.lagging = False
+
+    def at(self, tick: int):
+        keep = []
+        for item in self._pending:
+            if item[1].tick <= tick:
+                if self.latest is None or item[1].tick >= self.latest[1].tick:
+                    self.latest = item
+            else:
+                keep.append(item)
+        self._pending = keep
+        return self.latest
+
+    def has(self, tick: int) -> bool:
+        return any(item[1].tick >= tick for item in self._pending) or (
+            self.latest is not None and self.latest[1].tick >= tick
+        )
+
+
+def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool):
+    deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
+    while not rt.stop.is_set():
+        item = inbox.box.take()
+        if item is not None and (not lockstep or item[1].tick >= tick):
+            return item[1]
+        if item is None:
+            if not rt.alive(hw_name) or time.monotonic() > deadline:
+                return None
+            inbox.box.wait(0.05)
+    return None
+
+
+def _wait_peer(rt, peers: _PeerBuffer, tick: int, peer_name: str) -> None:
+    """Lockstep: wait until the peer pose of ``tick`` is here, the peer is gone, or late."""
+    if tick < 0 or peers.lagging:
+        return
+    deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
+    while not rt.stop.is_set():
+        peers.pull()
+        if peers.has(tick) or not rt.alive(peer_name):
+            return
+        if time.monotonic() > deadline:
+            log.warning("%s: no peer pose of tick %d within the lockstep timeout", rt.name, tick)
+            peers.lagging = True
+            return
+        peers.inbox.box.wait(0.05)
+
+
+def main(config, name: str) -> int:
+    """Run one controller until its hardware stops or it is stopped."""
+    rt = ServiceRuntime(config, name)
+    rt.install_signal_handlers()
+    master = name == "master"
+    peer_name = "slave" if master else "master"
+    hw_name = f"{name}-hw"
+    node = build.build_master_control(config) if master else build.build_slave_control(config)
+    lockstep = config.run.clock == "sim"
+    d = config.run.delay_ticks
+    period_ns = round(1e9 / config.run.rate_hz)
+    joint_inbox = rt.inbox(rt.side, "hw/joint_state", JointState, fifo=lockstep, sender=hw_name)
+    peers = _PeerBuffer(rt.inbox(peer_name, "pose", PeerPose, fifo=True, sender=peer_name))
+    torque_pub = rt.publisher(rt.side, "hw/torque_cmd")
+    pose_pub = rt.publisher(rt.side, "pose")
+    stats = LoopStats(None if lockstep else period_ns)
+    rt.wait_for(("master-hw", "master", "slave", "slave-hw"), config.run.startup_timeout_s)
+    for pub in (torque_pub, pose_pub):
+        pub.wait_matched(config.run.startup_timeout_s)
+    tick = 0
+    try:
+        while not rt.stop.is_set():
+            js = _wait_joint_state(rt, joint_inbox, tick, hw_name, lockstep)
+            if js is None:
+                break
+            stats.begin()
+            tick = js.tick
+            if lockstep:
+                _wait_peer(rt, peers, tick - d, peer_name)
+                item = peers.at(tick - d)
+            else:
+                peers.pull()
+                item = peers.at(1 << 62)
+            sample, used = None, None
+            if item is not None:
+                rx_ns, used = item
+                echo_tick = used.tick
+                if not lockstep:  # age on the receiver's clock, as ticks of this loop
+                    age = (time.monotonic_ns() - rx_ns) // period_ns
+                    echo_tick = tick - max(int(age), 0) - 1
+                sample = sample_of(used)
+                sample = type(sample)(echo_tick, sample.pose, sample.wrench, sample.state, -1)
+            if master:
+                out = node.step(tick, js.q, js.qd, sample)
+            else:
+                out = node.step(tick, js.q, js.qd, js.wrench, sample)
+            torque_pub.put(torque_msg(torque_pub, tick, out.tau))
+            pose_pub.put(pose_msg(pose_pub, out.pose_out, used))
+            _report(rt, master, tick, out, None if used is None else used.tick)
+            stats.end()
+            tick += 1
+    finally:
+        rt.close({"loop": stats.summary(), "rejected": rt.counters.snapshot()})
+    return 0
+
+
+def _report(rt: ServiceRuntime, master: bool, tick: int, out, used_tick) -> None:
+    d, own = out.decision, out.pose_out.pose
+    if d.transition:
+        rt.telemetry.event(tick, rt.side, d.transition)
+    if master:
+        rt.telemetry.add(tick, tau_m=out.tau, x_m=own.position_m, eps_m=own.eps,
+                         state_m=int(d.state), gain_m=d.gain_scale)
+        return
+    e = out.control.error.e if out.control.error is not None else [0.0] * 6
+    rtt = -1 if used_tick is None else tick - used_tick
+    rt.telemetry.add(tick, tau_s=out.tau, x_s=own.position_m, eps_s=own.eps, e_s=e,
+                     state_s=int(d.state), gain_s=d.gain_scale, rtt_ticks=rtt)

@@ -1,0 +1,131 @@
+"""The hardware services ``master-hw`` and ``slave-hw``: one arm, one loop.
+
+Per tick k: publish ``hw/joint_state`` (the state after k control periods), get the torque
+command of tick k, apply it for one period, report the row to telemetry.
+
+* ``--clock sim`` (lockstep): the hardware is the clock of its site. It waits for the
+  command of exactly tick k; only when its controller's presence is gone (or nothing comes
+  within ``run.lockstep_timeout_s``) does it apply its safe command instead.
+* ``--clock realtime``: the loop runs on the wall clock at ``run.rate_hz``; it applies the
+  newest command, and the hardware watchdog applies the safe command when the newest is
+  older than ``run.hw_watchdog_ticks`` periods.
+
+Safe command: zero torque on the (counterbalanced) master; on the slave a joint hold with
+gravity compensation is not available to the hardware, so it brakes (holds position) —
+what a real arm's brakes do.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from services.nodes import build
+from services.procs.runtime import ServiceRuntime
+from services.procs.timing import LoopStats, Pacer, try_realtime_priority
+from services.telemetry import phase_code
+from services.wire import joint_state_msg
+from teleop_core.messages import TorqueCommand, TorqueMode
+
+__all__ = ["main"]
+
+log = logging.getLogger(__name__)
+
+
+class _Arm:
+    """The node of this site and how to report one row of it."""
+
+    def __init__(self, rt: ServiceRuntime) -> None:
+        cfg = rt.config
+        self.master = rt.name == "master-hw"
+        self.node = build.build_master_arm(cfg) if self.master else build.build_slave_arm(cfg)
+        scenario = build.scenario_of(cfg)
+        period = self.node.arm.control_period_s
+        self.n = cfg.run.max_ticks or scenario.ticks(period)
+
+    def row(self, rt: ServiceRuntime, tick: int, state) -> None:
+        if self.master:
+            node = self.node
+            rt.telemetry.add(tick, q_m=state.q, qd_m=state.qd, hand_wrench_m=node.arm.hand_wrench,
+                             target_m=node.target_m, grip=node.grip,
+                             phase_code=phase_code(node.phase))
+        else:
+            rt.telemetry.add(tick, q_s=state.q, qd_s=state.qd, wrench_s=state.wrench)
+
+    def safe(self, state) -> np.ndarray:
+        """The torque this arm applies without a (fresh) command."""
+        if self.master:
+            return np.zeros(self.node.arm.dof)
+        self.node.arm.brake(state.q)
+        return np.zeros(self.node.arm.dof)
+
+
+def _command(msg: TorqueCommand | None, arm: _Arm, state) -> np.ndarray:
+    if msg is None or msg.mode != TorqueMode.TORQUE:
+        return arm.safe(state)
+    if not arm.master:
+        arm.node.arm.release_brake()
+    return msg.tau
+
+
+def _lockstep_command(rt: ServiceRuntime, inbox, tick: int, controller: str):
+    deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
+    while not rt.stop.is_set():
+        item = inbox.box.take()
+        if item is not None:
+            msg = item[1]
+            if msg.tick == tick:
+                return msg
+            continue  # an older tick's command (after a timeout): skip it
+        if not rt.alive(controller) or time.monotonic() > deadline:
+            return None
+        inbox.box.wait(0.05)
+    return None
+
+
+def main(config, name: str) -> int:
+    """Run one hardware service until its scenario ends or it is stopped."""
+    rt = ServiceRuntime(config, name)
+    rt.install_signal_handlers()
+    arm = _Arm(rt)
+    controller = rt.side  # "master" or "slave": the controller of this site
+    lockstep = config.run.clock == "sim"
+    joint_pub = rt.publisher(rt.side, "hw/joint_state")
+    inbox = rt.inbox(rt.side, "hw/torque_cmd", TorqueCommand, fifo=lockstep, sender=controller)
+    period_ns = round(1e9 / config.run.rate_hz)
+    stats = LoopStats(None if lockstep else period_ns)
+    rt.wait_for([controller], config.run.startup_timeout_s)
+    rt.wait_for(("master-hw", "master", "slave", "slave-hw"), config.run.startup_timeout_s)
+    joint_pub.wait_matched(config.run.startup_timeout_s)
+    pacer = None
+    if not lockstep:
+        try_realtime_priority(config.run.realtime_priority)
+        pacer = Pacer(period_ns)
+    last_cmd_tick, latest = -(10**9), None
+    try:
+        for tick in range(arm.n):
+            if rt.stop.is_set():
+                break
+            if pacer is not None:
+                pacer.wait()
+            stats.begin()
+            state = arm.node.read()
+            joint_pub.put(joint_state_msg(joint_pub, state))
+            if lockstep:
+                msg = _lockstep_command(rt, inbox, tick, controller)
+            else:
+                item = inbox.box.take()
+                if item is not None:
+                    last_cmd_tick, latest = tick, item[1]
+                fresh = tick - last_cmd_tick <= config.run.hw_watchdog_ticks
+                msg = latest if fresh else None
+            arm.node.apply(_command(msg, arm, state))
+            arm.row(rt, tick, state)
+            stats.end()
+    finally:
+        final = {"loop": stats.summary(), "rejected": rt.counters.snapshot()}
+        rt.close(final)
+        arm.node.arm.close()
+    return 0

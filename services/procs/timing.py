@@ -1,0 +1,84 @@
+"""Loop timing: the realtime pacer and per-tick period/compute statistics."""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+
+import numpy as np
+
+__all__ = ["LoopStats", "Pacer", "try_realtime_priority"]
+
+log = logging.getLogger(__name__)
+
+#: Sleep until this long before a deadline, then spin: short enough not to hog a core.
+SPIN_NS = 150_000
+
+
+def try_realtime_priority(priority: int | None) -> bool:
+    """Ask for SCHED_FIFO at ``priority``; fall back cleanly (and say so) where refused."""
+    if priority is None:
+        return False
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, PermissionError, OSError) as exc:
+        log.warning("realtime priority %s refused (%s); running with normal scheduling",
+                    priority, exc)
+        return False
+    return True
+
+
+class Pacer:
+    """Wall-clock deadlines every ``period_ns``; ``wait()`` returns at the next deadline."""
+
+    def __init__(self, period_ns: int) -> None:
+        self.period_ns = period_ns
+        self._next = time.monotonic_ns() + period_ns
+
+    def wait(self) -> None:
+        target = self._next
+        now = time.monotonic_ns()
+        if target - now > SPIN_NS:
+            time.sleep((target - now - SPIN_NS) / 1e9)
+        while time.monotonic_ns() < target:
+            pass
+        self._next = target + self.period_ns
+        now = time.monotonic_ns()
+        if now > self._next:  # overran a whole period: do not try to catch up in a burst
+            self._next = now + self.period_ns
+
+
+class LoopStats:
+    """Period (start to start) and compute time of every tick; summary in µs."""
+
+    def __init__(self, deadline_ns: int | None = None) -> None:
+        self.deadline_ns = deadline_ns
+        self.periods: list[int] = []
+        self.computes: list[int] = []
+        self._last_start: int | None = None
+        self._start = 0
+
+    def begin(self) -> None:
+        self._start = time.monotonic_ns()
+        if self._last_start is not None:
+            self.periods.append(self._start - self._last_start)
+        self._last_start = self._start
+
+    def end(self) -> None:
+        self.computes.append(time.monotonic_ns() - self._start)
+
+    def summary(self) -> dict:
+        c = np.asarray(self.computes, dtype=float) / 1e3
+        p = np.asarray(self.periods, dtype=float) / 1e3
+        misses = None
+        if self.deadline_ns is not None and p.size:
+            misses = int(np.sum(p > self.deadline_ns * 1.5 / 1e3))
+        return {
+            "ticks": int(c.size),
+            "period_p50_us": float(np.percentile(p, 50)) if p.size else None,
+            "period_p99_us": float(np.percentile(p, 99)) if p.size else None,
+            "compute_p50_us": float(np.percentile(c, 50)) if c.size else None,
+            "compute_p99_us": float(np.percentile(c, 99)) if c.size else None,
+            "deadline_misses": misses,
+        }

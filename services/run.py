@@ -1,0 +1,47 @@
+"""``python -m services.run NAME --config FILE``: run one service process.
+
+The same entry point is behind ``teleop run NAME``; ``teleop up`` and ``teleop demo`` start
+four of these as separate OS processes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from services.config import ConfigError, load_config
+from services.procs import SERVICES
+
+__all__ = ["main", "run_service"]
+
+
+def run_service(name: str, config) -> int:
+    """Dispatch to the service's typed ``main(config, name)``."""
+    if name in ("master-hw", "slave-hw"):
+        from services.procs.hw import main as hw_main
+
+        return hw_main(config, name)
+    if name in ("master", "slave"):
+        from services.procs.control import main as control_main
+
+        return control_main(config, name)
+    raise ValueError(f"service: unknown {name!r}; known: {SERVICES}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m services.run")
+    parser.add_argument("name", choices=SERVICES)
+    parser.add_argument("--config", default=None)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format=f"%(levelname)s {args.name}: %(message)s")
+    try:
+        config = load_config(args.config)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return run_service(args.name, config)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,177 @@
+"""Telemetry: each service's part of the per-tick records, published in batches.
+
+A batch is ``b"TLM1" | u32 header length | JSON header | raw array bytes``. The header names
+the service, the first tick, the row count, each field's dtype and row shape, and carries
+events (state transitions), and on the last batch the loop statistics and rejection
+counters. Decoding validates everything (known field names, whitelisted dtypes, sizes) and
+raises ``ValueError``; receivers drop and count what does not decode.
+
+The recorder and ``teleop demo`` subscribe to ``<side>/telemetry`` of every service and
+assemble :class:`~services.records.Records` from the batches (:class:`RecordAssembler`).
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from services.records import Records, Transition
+from sim_hw.scenarios import PHASES
+
+__all__ = [
+    "SERVICE_FIELDS",
+    "RecordAssembler",
+    "TelemetryBatch",
+    "TelemetryWriter",
+    "decode_batch",
+    "phase_code",
+]
+
+MAGIC = b"TLM1"
+_DTYPES = {"float64", "int64", "int8"}
+_MAX_HEADER = 1 << 16
+
+#: Which service fills which record fields.
+SERVICE_FIELDS: dict[str, tuple[str, ...]] = {
+    "master-hw": ("q_m", "qd_m", "hand_wrench_m", "target_m", "grip", "phase_code"),
+    "master": ("tau_m", "x_m", "eps_m", "state_m", "gain_m"),
+    "slave": ("tau_s", "x_s", "eps_s", "e_s", "state_s", "gain_s", "rtt_ticks"),
+    "slave-hw": ("q_s", "qd_s", "wrench_s"),
+}
+
+
+@dataclass
+class TelemetryBatch:
+    service: str
+    start_tick: int
+    arrays: dict[str, np.ndarray]
+    events: list[dict] = field(default_factory=list)
+    final: dict | None = None
+
+    @property
+    def n(self) -> int:
+        return 0 if not self.arrays else len(next(iter(self.arrays.values())))
+
+    def encode(self) -> bytes:
+        header = {
+            "service": self.service,
+            "start_tick": self.start_tick,
+            "n": self.n,
+            "fields": [[k, str(v.dtype), list(v.shape[1:])] for k, v in self.arrays.items()],
+            "events": self.events,
+            "final": self.final,
+        }
+        h = json.dumps(header).encode()
+        body = b"".join(np.ascontiguousarray(v).tobytes() for v in self.arrays.values())
+        return MAGIC + struct.pack("<I", len(h)) + h + body
+
+
+def decode_batch(buf: bytes) -> TelemetryBatch:
+    """Parse and validate a batch; ``ValueError`` with the reason otherwise."""
+    buf = bytes(buf)
+    if len(buf) < 8 or buf[:4] != MAGIC:
+        raise ValueError("telemetry: bad magic")
+    (hlen,) = struct.unpack_from("<I", buf, 4)
+    if hlen > _MAX_HEADER or 8 + hlen > len(buf):
+        raise ValueError("telemetry: bad header length")
+    try:
+        h = json.loads(buf[8:8 + hlen])
+        service, start, n = str(h["service"]), int(h["start_tick"]), int(h["n"])
+        specs = [(str(k), str(dt), tuple(int(x) for x in shape)) for k, dt, shape in h["fields"]]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"telemetry: bad header ({exc})") from None
+    allowed = SERVICE_FIELDS.get(service)
+    if allowed is None or start < 0 or not 0 <= n <= 100_000:
+        raise ValueError("telemetry: unknown service or bad counts")
+    arrays, offset = {}, 8 + hlen
+    for name, dtype, shape in specs:
+        if name not in allowed or dtype not in _DTYPES or len(shape) > 1:
+            raise ValueError(f"telemetry: unexpected field {name!r} {dtype}")
+        size = n * int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize
+        if offset + size > len(buf):
+            raise ValueError("telemetry: truncated body")
+        arr = np.frombuffer(buf, dtype=dtype, count=size // np.dtype(dtype).itemsize,
+                            offset=offset).reshape((n, *shape))
+        if arr.dtype.kind == "f" and not np.isfinite(arr).all():
+            raise ValueError(f"telemetry: non-finite values in {name}")
+        arrays[name] = arr
+        offset += size
+    if offset != len(buf):
+        raise ValueError("telemetry: trailing bytes")
+    events = h.get("events") or []
+    final = h.get("final")
+    if not isinstance(events, list) or not (final is None or isinstance(final, dict)):
+        raise ValueError("telemetry: bad events or final block")
+    return TelemetryBatch(service, start, arrays, events, final)
+
+
+class TelemetryWriter:
+    """Buffers one service's rows and publishes a batch every ``batch_ticks`` ticks."""
+
+    def __init__(self, service: str, put, batch_ticks: int = 100) -> None:
+        self.service = service
+        self._put = put
+        self.batch_ticks = batch_ticks
+        self._rows: dict[str, list] = {name: [] for name in SERVICE_FIELDS[service]}
+        self._start = 0
+        self._events: list[dict] = []
+
+    def add(self, tick: int, **values) -> None:
+        if not self._rows[next(iter(self._rows))]:
+            self._start = tick
+        for name, rows in self._rows.items():
+            rows.append(values[name])
+        if len(rows) >= self.batch_ticks:
+            self.flush()
+
+    def event(self, tick: int, side: str, change: str) -> None:
+        self._events.append({"tick": tick, "side": side, "change": change})
+
+    def flush(self, final: dict | None = None) -> None:
+        arrays = {k: np.asarray(v) for k, v in self._rows.items() if v}
+        self._put(TelemetryBatch(self.service, self._start, arrays, self._events, final).encode())
+        for rows in self._rows.values():
+            rows.clear()
+        self._events = []
+
+
+class RecordAssembler:
+    """Collects batches of all four services into :class:`Records` of ``n`` ticks."""
+
+    def __init__(self, n: int, dof_m: int, dof_s: int) -> None:
+        self.records = Records(n, dof_m, dof_s)
+        self._phase = np.zeros(n, dtype=np.int64)
+        self.filled = {name: np.zeros(n, dtype=bool) for name in SERVICE_FIELDS}
+        self.finals: dict[str, dict] = {}
+        self.rejected = 0
+
+    def add(self, batch: TelemetryBatch) -> None:
+        stop = min(batch.start_tick + batch.n, self.records.n)
+        rows = slice(batch.start_tick, stop)
+        count = stop - batch.start_tick
+        for name, arr in batch.arrays.items():
+            target = self._phase if name == "phase_code" else self.records.arrays[name]
+            target[rows] = arr[:count]
+        if count > 0:
+            self.filled[batch.service][rows] = True
+            self.records.arrays["tick"][rows] = np.arange(batch.start_tick, stop)
+        for ev in batch.events:
+            self.records.transitions.append(Transition(int(ev["tick"]), ev["side"], ev["change"]))
+        if batch.final is not None:
+            self.finals[batch.service] = batch.final
+
+    def complete(self) -> bool:
+        return all(f.all() for f in self.filled.values())
+
+    def finish(self) -> Records:
+        self.records.phase[:] = np.array(PHASES, dtype=object)[self._phase]
+        self.records.transitions.sort(key=lambda t: (t.tick, t.side != "master"))
+        return self.records
+
+
+def phase_code(phase: str) -> int:
+    return PHASES.index(phase)
+

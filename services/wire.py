@@ -1,0 +1,104 @@
+"""Node values ↔ wire messages, and per-stream publishers that number their messages.
+
+The hot path builds messages with :func:`teleop_core.messages.wire_header.construct` (no
+pydantic re-validation: the values come from our own nodes and are checked by every
+receiver). Every stream has its own ``seq`` starting at 1 and its sender's id.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from services.nodes.samples import PoseSample
+from teleop_core.control import PoseTwist
+from teleop_core.messages import (
+    SCHEMA_VERSION,
+    JointState,
+    JointStateFlags,
+    PeerCommand,
+    PeerPose,
+    SafetyState,
+    TorqueCommand,
+    TorqueMode,
+    encode,
+)
+from teleop_core.messages.wire_header import construct
+
+__all__ = ["StreamPublisher", "joint_state_msg", "pose_msg", "sample_of", "torque_msg"]
+
+_ZERO6 = np.zeros(6)
+
+
+class StreamPublisher:
+    """Numbers, stamps, encodes and puts the messages of one stream."""
+
+    def __init__(self, publisher, sender_id: str) -> None:
+        self._pub = publisher
+        self.sender_id = sender_id
+        self.seq = 0
+
+    def header(self, tick: int) -> dict:
+        self.seq += 1
+        return {
+            "schema_version": SCHEMA_VERSION,
+            "sender_id": self.sender_id,
+            "seq": self.seq,
+            "tick": int(tick),
+            "stamp_ns": time.monotonic_ns(),
+        }
+
+    def put(self, msg) -> None:
+        self._pub.put(encode(msg))
+
+    def wait_matched(self, timeout: float) -> bool:
+        """Start-up: until the stream's subscriber is reachable (presence is not enough: a
+        token can be seen before the peer's subscription has propagated)."""
+        return self._pub.wait_matched(timeout)
+
+
+def joint_state_msg(pub: StreamPublisher, state) -> JointState:
+    fields = pub.header(state.tick)
+    flags = JointStateFlags.WRENCH_VALID if state.wrench.any() else JointStateFlags.NONE
+    fields.update(q=np.array(state.q), qd=np.array(state.qd), wrench=np.array(state.wrench),
+                  flags=flags)
+    return construct(JointState, fields)
+
+
+def torque_msg(pub: StreamPublisher, tick: int, tau, mode=TorqueMode.TORQUE) -> TorqueCommand:
+    fields = pub.header(tick)
+    fields.update(tau=np.asarray(tau, dtype=float), mode=mode)
+    return construct(TorqueCommand, fields)
+
+
+def pose_msg(pub: StreamPublisher, sample: PoseSample, echo: PeerPose | None,
+             command: PeerCommand = PeerCommand.NONE) -> PeerPose:
+    """The wire form of ``sample``; ``echo`` is the peer message this side last used."""
+    fields = pub.header(sample.tick)
+    p = sample.pose
+    fields.update(
+        position_m=p.position_m,
+        eps=p.eps,
+        linear_velocity_m_per_s=p.linear_m_per_s,
+        angular_velocity_rad_per_s=p.angular_rad_per_s,
+        wrench=sample.wrench,
+        echo_seq=0 if echo is None else echo.seq,
+        echo_stamp_ns=0 if echo is None else echo.stamp_ns,
+        state=sample.state,
+        command=command,
+    )
+    return construct(PeerPose, fields)
+
+
+def sample_of(msg: PeerPose, echo_tick: int = -1) -> PoseSample:
+    """The node value of a received :class:`PeerPose` (its eps normalised by the decoder's
+    check to within 1e-3; re-normalised here when off by more than round-off, so that the law
+    sees a unit quaternion and our own samples pass through bit for bit)."""
+    eps = msg.eps
+    n = float(np.sqrt(eps @ eps))
+    if abs(n - 1.0) > 1e-12:
+        eps = eps / n
+    pose = PoseTwist(msg.position_m, eps, msg.linear_velocity_m_per_s,
+                     msg.angular_velocity_rad_per_s)
+    return PoseSample(msg.tick, pose, msg.wrench, SafetyState(msg.state), echo_tick)
