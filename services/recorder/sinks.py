@@ -16,6 +16,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from urllib.parse import quote
 
 import rerun as rr
 from pydantic import BaseModel, ConfigDict, Field
@@ -40,7 +41,7 @@ class SinkConfig(BaseModel):
     @property
     def web_url(self) -> str:
         """The page to open in a browser (the viewer connects to the gRPC proxy itself)."""
-        return f"http://{self.bind}:{self.web_port}/?url={self.web_grpc_url}"
+        return f"http://{self.bind}:{self.web_port}/?url={quote(self.web_grpc_url, safe='')}"
 
     @property
     def web_grpc_url(self) -> str:

@@ -1,0 +1,133 @@
+"""``report``: the summary and plots of a run, computed from its recording alone; ``replay``:
+open a recording in the native viewer or serve it on the local web viewer.
+
+The report reads the .rrd back (:mod:`dashboards.readback`), rebuilds the run's
+configuration from ``/run/config``, recomputes the summary with
+``services.summary.build_summary`` (the same function the run printed its summary with, so
+the metrics agree), and writes into ``out_dir``: ``summary.json``, PNG plots
+(``tracking_error``, ``forces``, ``orientation_error``, ``loop_timing`` and ``lyapunov``
+when recorded) and ``report.md`` / ``report.html`` embedding them.
+"""
+
+from __future__ import annotations
+
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from dashboards import plots
+from dashboards.page import write_pages
+from dashboards.readback import Recording, load_recording
+from services.recorder.sinks import SinkConfig, rerun_executable, web_command
+
+__all__ = ["Report", "find_rrd", "replay", "report"]
+
+
+@dataclass(frozen=True)
+class Report:
+    summary: dict
+    images: list[Path]
+    markdown: Path
+    html: Path
+    summary_json: Path
+
+
+def find_rrd(path: str | Path) -> Path:
+    """``path`` itself if it is a file, else the one .rrd in the run directory ``path``
+    (``recording.rrd`` if there are several)."""
+    path = Path(path)
+    if path.is_file():
+        return path
+    if not path.is_dir():
+        raise FileNotFoundError(f"path: {path} is neither an .rrd file nor a run directory")
+    found = sorted(path.glob("*.rrd"))
+    if len(found) == 1:
+        return found[0]
+    preferred = path / "recording.rrd"
+    if preferred in found:
+        return preferred
+    raise FileNotFoundError(f"path: {path} holds {len(found)} .rrd files, expected one "
+                            "(or recording.rrd)")
+
+
+def _loops(recording: Recording) -> dict:
+    from services.summary import loop_stats
+
+    out = {}
+    for name, series in sorted(recording.loops.items()):
+        compute = series.get("compute_us", (None, np.zeros(0)))[1] * 1e3
+        period = series.get("period_us", (None, None))[1]
+        out[name] = loop_stats(name, compute, None if period is None else period * 1e3)
+    return out
+
+
+def _rejected(recording: Recording) -> dict:
+    out: dict[str, dict[str, int]] = {}
+    for row in recording.rejections:
+        out.setdefault(row["service"], {})[row["reason"]] = int(row["count"])
+    return out
+
+
+def report(path_rrd_or_run_dir: str | Path, out_dir: str | Path, config=None) -> Report:
+    """Write the report of one recording into ``out_dir`` (created); see the module doc.
+    ``config`` overrides the configuration stored in the recording."""
+    from services.summary import build_summary, metrics_context, write_summary
+
+    rrd = find_rrd(path_rrd_or_run_dir)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    recording = load_recording(rrd)
+    config = config or recording.config()
+    if config is None:
+        raise ValueError(f"{rrd}: no /run/config in the recording; pass config=")
+    rec = recording.records
+    summary = build_summary(rec, config, _loops(recording), _rejected(recording))
+    summary_json = out / "summary.json"
+    write_summary(summary, summary_json)
+    period = 1.0 / config.run.rate_hz
+    images = [
+        plots.plot_tracking_error(rec, period, out / "tracking_error.png"),
+        plots.plot_forces(rec, period, metrics_context(config).force_scale,
+                          out / "forces.png"),
+        plots.plot_orientation_error(rec, period, out / "orientation_error.png"),
+    ]
+    timing = plots.plot_loop_timing(recording.loops, out / "loop_timing.png")
+    if timing is not None:
+        images.append(timing)
+    if recording.lyapunov is not None:
+        images.append(plots.plot_lyapunov(*recording.lyapunov, period, out / "lyapunov.png"))
+    info = {"recording": str(rrd), "application_id": recording.application_id,
+            "recording_id": recording.recording_id,
+            "gaps": f"{len(recording.gaps)} ({sum(n for _, n in recording.gaps)})"}
+    md, page = write_pages(out, summary, info, images)
+    return Report(summary, images, md, page, summary_json)
+
+
+def replay(
+    file: str | Path, web: bool = False, *, web_port: int = 9090, grpc_port: int = 9877,
+    wait: bool = True,
+) -> subprocess.Popen:
+    """Open ``file`` in the native viewer, or (``web``) serve it with the web viewer bundled in
+    rerun-sdk on ``http://127.0.0.1:web_port`` (loopback only; no browser is opened).
+
+    With ``wait`` (the CLI), blocks until the viewer or server exits (Ctrl-C ends it);
+    otherwise returns the running process, which the caller must end."""
+    file = Path(file)
+    if not file.is_file():
+        raise FileNotFoundError(f"file: {file} does not exist")
+    if web:
+        sinks = SinkConfig(web=True, web_port=web_port, web_grpc_port=grpc_port)
+        cmd = web_command(sinks, [str(file)])
+        print(f"web viewer: {sinks.web_url}", flush=True)
+    else:
+        cmd = [rerun_executable(), str(file)]
+    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL)
+    if wait:
+        try:
+            proc.wait()
+        except KeyboardInterrupt:
+            proc.terminate()
+            proc.wait(10)
+    return proc
