@@ -20,7 +20,7 @@ import numpy as np
 from dashboards import plots
 from dashboards.page import write_pages
 from dashboards.readback import Recording, load_recording
-from services.recorder.sinks import SinkConfig, rerun_executable, web_command
+from services.recorder.sinks import SinkConfig, SinkProcesses, rerun_executable
 
 __all__ = ["Report", "find_rrd", "replay", "report"]
 
@@ -119,11 +119,10 @@ def replay(
         raise FileNotFoundError(f"file: {file} does not exist")
     if web:
         sinks = SinkConfig(web=True, web_port=web_port, web_grpc_port=grpc_port)
-        cmd = web_command(sinks, [str(file)])
+        proc = SinkProcesses().start_web(sinks, [str(file)])
         print(f"web viewer: {sinks.web_url}", flush=True)
     else:
-        cmd = [rerun_executable(), str(file)]
-    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL)
+        proc = subprocess.Popen([rerun_executable(), str(file)], stdin=subprocess.DEVNULL)
     if wait:
         try:
             proc.wait()

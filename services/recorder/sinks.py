@@ -15,6 +15,8 @@ from __future__ import annotations
 import shutil
 import subprocess
 import sys
+import threading
+from collections import deque
 from pathlib import Path
 from urllib.parse import quote
 
@@ -76,14 +78,38 @@ class SinkProcesses:
     """Child processes started for the sinks (the web server); the spawned native viewer is
     detached on purpose: it outlives the recorder, as a viewer should."""
 
+    #: Line the rerun server prints once its web viewer is being served.
+    READY_TEXT = "Hosting a web-viewer"
+
     def __init__(self) -> None:
         self.web: subprocess.Popen | None = None
+        self.web_output: deque[str] = deque(maxlen=200)
+        self.web_ready = threading.Event()
+        self.web_served = False
 
-    def start_web(self, config: SinkConfig) -> None:
+    def start_web(self, config: SinkConfig, inputs: list[str] | None = None,
+                  ready_timeout_s: float = 20.0) -> subprocess.Popen:
+        """Start ``rerun --serve-web`` and wait until it serves (its own log line says so);
+        its output is drained by a thread into ``web_output``."""
         self.web = subprocess.Popen(
-            web_command(config), stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            web_command(config, inputs), stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, text=True, errors="replace",
         )
+        threading.Thread(target=self._drain, args=(self.web,), daemon=True).start()
+        if not (self.web_ready.wait(ready_timeout_s) and self.web_served):
+            self.close()
+            raise RuntimeError("rerun --serve-web did not start: "
+                               + " | ".join(self.web_output))
+        return self.web
+
+    def _drain(self, proc: subprocess.Popen) -> None:
+        for line in proc.stdout:
+            self.web_output.append(line.rstrip())
+            if self.READY_TEXT in line:
+                self.web_served = True
+                self.web_ready.set()
+        if not self.web_ready.is_set():  # exited before serving: wake the waiter
+            self.web_ready.set()
 
     def close(self, timeout_s: float = 5.0) -> None:
         if self.web is not None and self.web.poll() is None:

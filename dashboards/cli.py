@@ -1,0 +1,55 @@
+"""``teleop replay`` and ``teleop report``: commands that ``services/cli.py`` mounts on its
+typer app with :func:`register` (imports are lazy: ``teleop --help`` stays fast)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+__all__ = ["register", "replay_command", "report_command"]
+
+
+def replay_command(
+    file: Annotated[Path, typer.Argument(help="Recording (.rrd) to open.")],
+    web: Annotated[bool, typer.Option(
+        "--web", help="Serve the bundled web viewer on 127.0.0.1 instead of the native one.")]
+    = False,
+    web_port: Annotated[int, typer.Option(help="HTTP port of the web viewer.")] = 9090,
+    grpc_port: Annotated[int, typer.Option(help="gRPC port the web viewer reads from.")]
+    = 9877,
+) -> None:
+    """Open a recording in the Rerun viewer (native, or web on localhost)."""
+    from dashboards.report import replay
+
+    try:
+        proc = replay(file, web, web_port=web_port, grpc_port=grpc_port, wait=True)
+    except FileNotFoundError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    raise typer.Exit(proc.returncode or 0)
+
+
+def report_command(
+    path: Annotated[Path, typer.Argument(help="A recording (.rrd) or a run directory.")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Directory for the report.")]
+    = Path("report"),
+) -> None:
+    """Summary metrics and plots computed from a recording; writes PNGs, report.md/.html."""
+    from dashboards.report import report
+
+    try:
+        result = report(path, out_dir)
+    except (FileNotFoundError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    for name, value in result.summary["metrics"].items():
+        typer.echo(f"{name:28s} {value}")
+    typer.echo(f"report: {result.html} ({len(result.images)} plots)")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``replay`` and ``report`` to ``app``."""
+    app.command("replay")(replay_command)
+    app.command("report")(report_command)
