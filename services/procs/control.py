@@ -29,17 +29,25 @@ log = logging.getLogger(__name__)
 
 
 class _PeerBuffer:
-    """Received peer poses by tick; ``at(tick)`` is the newest one of tick ≤ ``tick``."""
+    """Received peer poses by tick; ``at(tick)`` is the newest one of tick ≤ ``tick``.
+
+    ``newest_tick`` is the newest tick received (−1 before any: at start-up both sides are
+    in step). A controller waits for the pose of tick T only while the peer is in step
+    (``newest_tick ≥ T − 1``): after a gap (a dead or restarted peer) it proceeds, and it
+    waits again as soon as the peer's poses catch up.
+    """
 
     def __init__(self, inbox) -> None:
         self.inbox = inbox
         self._pending: list = []
         self.latest = None  # (rx_ns, msg)
+        self.newest_tick = -1
         self.lagging = False
 
     def pull(self) -> None:
         for item in self.inbox.box.drain():
             self._pending.append(item)
+            self.newest_tick = max(self.newest_tick, item[1].tick)
             self.lagging = False
 
     def at(self, tick: int):
@@ -59,9 +67,32 @@ class _PeerBuffer:
         )
 
 
-def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool):
+RESEND_S = 0.05  # see services.procs.hw.RESEND_S
+
+
+class _Resender:
+    """The last message of each of this loop's streams, re-sent while the loop waits."""
+
+    def __init__(self) -> None:
+        self._last: list = []
+        self._next = 0.0
+
+    def sent(self, *pairs) -> None:
+        self._last = list(pairs)
+        self._next = time.monotonic() + RESEND_S
+
+    def maybe(self) -> None:
+        if self._last and time.monotonic() > self._next:
+            for pub, make in self._last:
+                pub.put(make())
+            self._next = time.monotonic() + RESEND_S
+
+
+def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool, resender: _Resender):
     deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
     while not rt.stop.is_set():
+        if lockstep:
+            resender.maybe()
         item = inbox.box.take()
         if item is not None and (not lockstep or item[1].tick >= tick):
             return item[1]
@@ -72,12 +103,14 @@ def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool):
     return None
 
 
-def _wait_peer(rt, peers: _PeerBuffer, tick: int, peer_name: str) -> None:
+def _wait_peer(rt, peers: _PeerBuffer, tick: int, peer_name: str, resender: _Resender):
     """Lockstep: wait until the peer pose of ``tick`` is here, the peer is gone, or late."""
-    if tick < 0 or peers.lagging:
+    peers.pull()
+    if tick < 0 or peers.lagging or peers.newest_tick < tick - 1:
         return
     deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
     while not rt.stop.is_set():
+        resender.maybe()
         peers.pull()
         if peers.has(tick) or not rt.alive(peer_name):
             return
@@ -108,15 +141,16 @@ def main(config, name: str) -> int:
     for pub in (torque_pub, pose_pub):
         pub.wait_matched(config.run.startup_timeout_s)
     tick = 0
+    resender = _Resender()
     try:
         while not rt.stop.is_set():
-            js = _wait_joint_state(rt, joint_inbox, tick, hw_name, lockstep)
+            js = _wait_joint_state(rt, joint_inbox, tick, hw_name, lockstep, resender)
             if js is None:
                 break
             stats.begin()
             tick = js.tick
             if lockstep:
-                _wait_peer(rt, peers, tick - d, peer_name)
+                _wait_peer(rt, peers, tick - d, peer_name, resender)
                 item = peers.at(tick - d)
             else:
                 peers.pull()
@@ -134,8 +168,15 @@ def main(config, name: str) -> int:
                 out = node.step(tick, js.q, js.qd, sample)
             else:
                 out = node.step(tick, js.q, js.qd, js.wrench, sample)
-            torque_pub.put(torque_msg(torque_pub, tick, out.tau))
-            pose_pub.put(pose_msg(pose_pub, out.pose_out, used))
+            def make_torque(tick=tick, tau=out.tau):
+                return torque_msg(torque_pub, tick, tau)
+
+            def make_pose(sample=out.pose_out, used=used):
+                return pose_msg(pose_pub, sample, used)
+
+            torque_pub.put(make_torque())
+            pose_pub.put(make_pose())
+            resender.sent((torque_pub, make_torque), (pose_pub, make_pose))
             _report(rt, master, tick, out, None if used is None else used.tick)
             stats.end()
             tick += 1

@@ -27,7 +27,7 @@ from services.procs.runtime import ServiceRuntime
 from services.procs.timing import LoopStats, Pacer, try_realtime_priority
 from services.telemetry import phase_code
 from services.wire import joint_state_msg
-from teleop_core.messages import TorqueCommand, TorqueMode
+from teleop_core.messages import JointState, TorqueCommand, TorqueMode
 
 __all__ = ["main"]
 
@@ -70,9 +70,19 @@ def _command(msg: TorqueCommand | None, arm: _Arm, state) -> np.ndarray:
     return msg.tau
 
 
-def _lockstep_command(rt: ServiceRuntime, inbox, tick: int, controller: str):
+#: Lockstep: while waiting, a loop re-sends its last message this often (a fresh seq), so
+#: that a message lost on the way (congestion control DROP, a late subscriber at start-up)
+#: never stalls the run. Receivers pick messages by tick, so a re-sent one changes nothing.
+RESEND_S = 0.05
+
+
+def _lockstep_command(rt: ServiceRuntime, inbox, tick: int, controller: str, resend):
     deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
+    next_resend = time.monotonic() + RESEND_S
     while not rt.stop.is_set():
+        if time.monotonic() > next_resend:
+            resend()
+            next_resend = time.monotonic() + RESEND_S
         item = inbox.box.take()
         if item is not None:
             msg = item[1]
@@ -85,6 +95,29 @@ def _lockstep_command(rt: ServiceRuntime, inbox, tick: int, controller: str):
     return None
 
 
+class _OtherSite:
+    """Lockstep: the other site's hardware joint states are its clock; ``wait(tick)`` keeps
+    the two sites within one tick of each other, also while a controller is missing."""
+
+    def __init__(self, rt: ServiceRuntime, other_side: str) -> None:
+        self.rt = rt
+        self.hw = f"{other_side}-hw"
+        self.inbox = rt.inbox(other_side, "hw/joint_state", JointState, fifo=False,
+                              sender=self.hw)
+        self.tick = -1
+
+    def wait(self, tick: int) -> None:
+        rt = self.rt
+        deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
+        while not rt.stop.is_set():
+            item = self.inbox.box.take()
+            if item is not None:
+                self.tick = max(self.tick, item[1].tick)
+            if self.tick >= tick - 1 or not rt.alive(self.hw) or time.monotonic() > deadline:
+                return
+            self.inbox.box.wait(0.05)
+
+
 def main(config, name: str) -> int:
     """Run one hardware service until its scenario ends or it is stopped."""
     rt = ServiceRuntime(config, name)
@@ -94,6 +127,7 @@ def main(config, name: str) -> int:
     lockstep = config.run.clock == "sim"
     joint_pub = rt.publisher(rt.side, "hw/joint_state")
     inbox = rt.inbox(rt.side, "hw/torque_cmd", TorqueCommand, fifo=lockstep, sender=controller)
+    other = _OtherSite(rt, "slave" if rt.side == "master" else "master") if lockstep else None
     period_ns = round(1e9 / config.run.rate_hz)
     stats = LoopStats(None if lockstep else period_ns)
     rt.wait_for([controller], config.run.startup_timeout_s)
@@ -110,11 +144,16 @@ def main(config, name: str) -> int:
                 break
             if pacer is not None:
                 pacer.wait()
+            if other is not None:
+                other.wait(tick)
             stats.begin()
             state = arm.node.read()
             joint_pub.put(joint_state_msg(joint_pub, state))
             if lockstep:
-                msg = _lockstep_command(rt, inbox, tick, controller)
+                def resend(state=state):
+                    joint_pub.put(joint_state_msg(joint_pub, state))
+
+                msg = _lockstep_command(rt, inbox, tick, controller, resend)
             else:
                 item = inbox.box.take()
                 if item is not None:
