@@ -1,0 +1,113 @@
+"""Dashboards: the blueprint's views point at recorded entities, the report writes real
+PNGs and pages from the recording alone, replay serves the file on loopback, CLI commands."""
+
+from __future__ import annotations
+
+import json
+import urllib.request
+
+import pytest
+import typer
+from typer.testing import CliRunner
+
+from dashboards.blueprint import teleop_blueprint
+from dashboards.cli import register
+from dashboards.readback import load_recording
+from dashboards.record import record_reference
+from dashboards.report import find_rrd, replay, report
+from services.config import load_config
+from services.summary import build_summary
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    config = load_config(overrides={"run.scenario": "demo", "run.max_ticks": 1200})
+    out = tmp_path_factory.mktemp("run")
+    run, _ = record_reference(config, out / "recording.rrd")
+    return config, run, out
+
+
+def _views(container):
+    for item in container.contents:
+        if hasattr(item, "origin"):
+            yield item
+        else:
+            yield from _views(item)
+
+
+def test_every_view_of_the_blueprint_shows_recorded_entities(run_dir):
+    _, _, out = run_dir
+    recording = load_recording(out / "recording.rrd")
+    views = list(_views(teleop_blueprint().root_container))
+    assert sum(type(v).__name__ == "Spatial3DView" for v in views) == 2
+    entities = set(recording.rows) | {"/master", "/slave"}
+    for view in views:
+        origin = str(view.origin)
+        assert any(e == origin or e.startswith(origin + "/") for e in entities), origin
+
+
+def test_report_writes_pngs_and_pages_from_the_recording(run_dir, tmp_path):
+    config, run, out = run_dir
+    result = report(out, tmp_path / "rep")
+    names = sorted(p.name for p in result.images)
+    assert names == ["forces.png", "loop_timing.png", "lyapunov.png",
+                     "orientation_error.png", "tracking_error.png"]
+    for png in result.images:
+        data = png.read_bytes()
+        assert data.startswith(PNG_SIGNATURE) and len(data) > 5000, png
+    expected = build_summary(run.records, config, {})["metrics"]
+    assert result.summary["metrics"] == expected
+    assert json.loads(result.summary_json.read_text())["metrics"] == expected
+    md, page = result.markdown.read_text(), result.html.read_text()
+    for name in ("position_rms_mm", "orientation_rms"):
+        assert name in md and name in page
+    assert all(f"]({n})" in md for n in names)
+    assert page.count("data:image/png;base64,") == len(names)
+
+
+def test_find_rrd_accepts_a_file_or_a_run_directory(run_dir, tmp_path):
+    _, _, out = run_dir
+    assert find_rrd(out) == out / "recording.rrd"
+    assert find_rrd(out / "recording.rrd") == out / "recording.rrd"
+    with pytest.raises(FileNotFoundError, match=r"0 \.rrd"):
+        find_rrd(tmp_path)
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_replay_web_serves_the_recording_on_loopback(run_dir):
+    _, _, out = run_dir
+    port = _free_port()
+    proc = replay(out / "recording.rrd", web=True, web_port=port, grpc_port=_free_port(),
+                  wait=False)
+    try:
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as r:
+            assert r.status == 200 and "re_viewer" in r.read().decode()
+    finally:
+        proc.terminate()
+        proc.wait(10)
+
+
+def test_replay_of_a_missing_file_fails_cleanly(tmp_path):
+    with pytest.raises(FileNotFoundError, match="file"):
+        replay(tmp_path / "none.rrd")
+
+
+def test_cli_report_command(run_dir, tmp_path):
+    _, _, out = run_dir
+    app = typer.Typer()
+    app.callback()(lambda: None)
+    register(app)
+    result = CliRunner().invoke(app, ["report", str(out), "--out", str(tmp_path / "cli")])
+    assert result.exit_code == 0, result.output
+    assert "position_rms_mm" in result.output and (tmp_path / "cli" / "report.html").exists()
+    missing = CliRunner().invoke(app, ["report", str(tmp_path / "nothing")])
+    assert missing.exit_code == 2
