@@ -52,7 +52,9 @@ def record_tick(rec: Records, k: int, master_arm, slave_state, out_m, out_s) -> 
     a["wrench_s"][k] = slave_state.wrench
     a["hand_wrench_m"][k] = master_arm.arm.hand_wrench
     a["target_m"][k] = master_arm.target_m
-    a["rtt_ticks"][k] = -1 if out_s.pose_out.echo_tick < 0 else k - out_s.pose_out.echo_tick
+    for name, out in (("age_s", out_s), ("age_m", out_m)):
+        echo = out.pose_out.echo_tick
+        a[name][k] = -1 if echo < 0 else k - echo
     for side, out in (("master", out_m), ("slave", out_s)):
         if out.decision.transition:
             rec.transitions.append(Transition(k, side, out.decision.transition))

@@ -46,6 +46,10 @@ class CellRun:
     wall_s: float
     logs: dict[str, list[str]] = field(default_factory=dict)
     telemetry_rejected: int = 0
+    #: Newest tick received from each service's telemetry (updated while running).
+    progress: dict[str, int] = field(default_factory=dict)
+    #: Start (or restart) a service of this run: ``spawn("master")`` (for tests, faults).
+    spawn: Callable[[str], subprocess.Popen] | None = None
 
     @property
     def ok(self) -> bool:
@@ -100,6 +104,7 @@ def run_cell(
     assembler = RecordAssembler(n, 6, 7)
     lock = threading.Lock()
     rejected = [0]
+    progress: dict[str, int] = {}
 
     def on_batch(payload: bytes) -> None:
         try:
@@ -109,6 +114,8 @@ def run_cell(
             return
         with lock:
             assembler.add(batch)
+            progress[batch.service] = max(progress.get(batch.service, -1),
+                                          batch.start_tick + batch.n - 1)
         if on_progress is not None and batch.service == "slave":
             on_progress(min(batch.start_tick + batch.n, n), n)
 
@@ -124,7 +131,14 @@ def run_cell(
         try:
             for name in services:
                 procs[name] = _spawn(name, path, logs, echo)
-            run = CellRun(assembler.records, assembler.finals, {}, False, 0.0, logs)
+            run = CellRun(assembler.records, assembler.finals, {}, False, 0.0, logs,
+                          progress=progress)
+
+            def spawn(name: str) -> subprocess.Popen:
+                procs[name] = _spawn(name, path, logs, echo)
+                return procs[name]
+
+            run.spawn = spawn
             if control is not None:
                 threading.Thread(target=control, args=(procs, run), daemon=True).start()
             _wait_all(procs, t0 + timeout_s)
@@ -137,14 +151,14 @@ def run_cell(
     with lock:
         records = assembler.finish()
     return CellRun(records, dict(assembler.finals), {k: p.returncode for k, p in procs.items()},
-                   assembler.complete(), time.monotonic() - t0, logs, rejected[0])
+                   assembler.complete(), time.monotonic() - t0, logs, rejected[0], progress)
 
 
 def _wait_all(procs: dict[str, subprocess.Popen], deadline: float) -> None:
     """Until every process exited; the first failure (non-zero, not killed by a test)
     stops the others."""
     while True:
-        codes = {k: p.poll() for k, p in procs.items()}
+        codes = {k: p.poll() for k, p in list(procs.items())}
         if all(c is not None for c in codes.values()):
             return
         if any(c not in (None, 0) and c > 0 for c in codes.values()):

@@ -39,7 +39,8 @@ def record_fields(dof_m: int, dof_s: int) -> dict[str, tuple[tuple[int, ...], ty
         "hand_wrench_m": ((6,), f),
         "target_m": ((3,), f),
         "elbow_s": ((3,), f),
-        "rtt_ticks": ((), np.int64),
+        "age_s": ((), np.int64),
+        "age_m": ((), np.int64),
     }
 
 

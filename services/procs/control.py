@@ -189,11 +189,11 @@ def _report(rt: ServiceRuntime, master: bool, tick: int, out, used_tick) -> None
     d, own = out.decision, out.pose_out.pose
     if d.transition:
         rt.telemetry.event(tick, rt.side, d.transition)
+    age = -1 if used_tick is None else tick - used_tick
     if master:
         rt.telemetry.add(tick, tau_m=out.tau, x_m=own.position_m, eps_m=own.eps,
-                         state_m=int(d.state), gain_m=d.gain_scale)
+                         state_m=int(d.state), gain_m=d.gain_scale, age_m=age)
         return
     e = out.control.error.e if out.control.error is not None else [0.0] * 6
-    rtt = -1 if used_tick is None else tick - used_tick
     rt.telemetry.add(tick, tau_s=out.tau, x_s=own.position_m, eps_s=own.eps, e_s=e,
-                     state_s=int(d.state), gain_s=d.gain_scale, rtt_ticks=rtt)
+                     state_s=int(d.state), gain_s=d.gain_scale, age_s=age)

@@ -75,11 +75,27 @@ def pose_columns(arrays: Mapping[str, np.ndarray]) -> Columns:
     return out
 
 
-def joint_columns(side: str, joints: list, q: np.ndarray) -> Columns:
-    """Animated URDF joint transforms (named frames) of one arm: ``joints[i]`` ↔ ``q[:, i]``."""
+def joint_quaternions(joint, q: np.ndarray) -> np.ndarray:
+    """(n, 4) xyzw rotations of a revolute joint at angles ``q``: the URDF origin rotation
+    followed by the rotation about the joint axis (vectorised ``compute_transform``)."""
+    half = 0.5 * np.asarray(q, dtype=np.float64)
+    bv = np.sin(half)[:, None] * joint.axis
+    bw = np.cos(half)[:, None]
+    av, aw = joint.quat_origin_xyzw[:3], joint.quat_origin_xyzw[3]
+    v = aw * bv + bw * av + np.cross(av, bv)
+    w = aw * bw - (bv @ av)[:, None]
+    return np.hstack([v, w])
+
+
+def joint_columns(side: str, joints, q: np.ndarray) -> Columns:
+    """Animated URDF joint transforms (named frames) of one arm: ``joints[i]`` ↔ ``q[:, i]``
+    (``joints`` are :class:`services.recorder.scene.JointSpec`)."""
+    n = q.shape[0]
     return [
-        (paths.joint_path(side, joint.name),
-         joint.compute_transform_columns(q[:, i].tolist(), clamp=False))
+        (paths.joint_path(side, joint.name), rr.Transform3D.columns(
+            translation=np.broadcast_to(joint.translation, (n, 3)),
+            quaternion=joint_quaternions(joint, q[:, i]),
+            parent_frame=[joint.parent_frame] * n, child_frame=[joint.child_frame] * n))
         for i, joint in enumerate(joints)
     ]
 

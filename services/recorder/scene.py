@@ -14,13 +14,39 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
 import rerun as rr
 
 from services.recorder import paths
 
-__all__ = ["ArmScene", "log_arm", "log_environment", "log_glyphs"]
+__all__ = ["ArmScene", "JointSpec", "log_arm", "log_environment", "log_glyphs"]
 
-_MOVING = ("revolute", "continuous", "prismatic")
+_MOVING = ("revolute", "continuous")
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """What animating one revolute joint needs: its URDF origin (as Rerun computes it, from
+    ``compute_transform(0)``), unit axis and the two named frames it connects."""
+
+    name: str
+    translation: np.ndarray
+    quat_origin_xyzw: np.ndarray
+    axis: np.ndarray
+    parent_frame: str
+    child_frame: str
+
+    @staticmethod
+    def of(joint) -> JointSpec:
+        if joint.joint_type not in ("revolute", "continuous"):
+            raise ValueError(f"joint_names: {joint.name} is {joint.joint_type}, not revolute")
+        zero = joint.compute_transform(0.0, clamp=False)
+        translation = np.asarray(zero.translation.as_arrow_array().to_pylist()[0], dtype=float)
+        quat = np.asarray(zero.quaternion.as_arrow_array().to_pylist()[0], dtype=float)
+        axis = np.asarray(joint.axis, dtype=float)
+        return JointSpec(joint.name, translation, quat, axis / np.linalg.norm(axis),
+                         zero.parent_frame.as_arrow_array().to_pylist()[0],
+                         zero.child_frame.as_arrow_array().to_pylist()[0])
 
 
 @dataclass(frozen=True)
@@ -29,7 +55,7 @@ class ArmScene:
 
     side: str
     tree: rr.urdf.UrdfTree
-    joints: tuple
+    joints: tuple[JointSpec, ...]
 
     @property
     def root_frame(self) -> str:
@@ -59,7 +85,7 @@ def log_arm(
         if missing:
             raise ValueError(f"joint_names: not in {urdf_path}: {missing}")
         joints = tuple(found)
-    arm = ArmScene(side, tree, joints)
+    arm = ArmScene(side, tree, tuple(JointSpec.of(j) for j in joints))
     rec.log(f"{space}/mount", rr.Transform3D(
         parent_frame=f"tf#{space}", child_frame=arm.root_frame), static=True)
     rec.log(space, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)

@@ -1,0 +1,114 @@
+"""The four services as real OS processes over real Zenoh sessions on loopback (lockstep).
+
+Each test gets its own key prefix and free ports, with multicast scouting off, so that two
+runs never see each other.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+import time
+import uuid
+
+import numpy as np
+import pytest
+
+from services.config import load_config
+from services.local import run_reference
+from services.orchestrator import run_cell
+from teleop_core.messages import SafetyState
+
+pytestmark = pytest.mark.timeout(240)
+
+
+def cell_config(**overrides):
+    return load_config(
+        overrides={"transport.prefix": f"test-{uuid.uuid4().hex[:10]}", **overrides}
+    )
+
+
+def wait_progress(run, service: str, tick: int, timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while run.progress.get(service, -1) < tick:
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{service} did not reach tick {tick}")
+        time.sleep(0.02)
+
+
+def transitions(records, side: str) -> list[tuple[int, str]]:
+    return [(t.tick, t.change) for t in records.transitions if t.side == side]
+
+
+def test_networked_lockstep_reproduces_the_reference_bit_for_bit():
+    config = cell_config(**{"run.max_ticks": 1500})
+    run = run_cell(config)
+    assert run.ok, run.exit_codes
+    reference = run_reference(config).records
+    assert run.records.equal(reference) == []
+    assert [vars(t) for t in run.records.transitions] == [
+        vars(t) for t in reference.transitions
+    ]
+    assert all(final["rejected"] == {} or not any(final["rejected"].values())
+               for final in run.finals.values())
+
+
+def _kill_at(service: str, tick: int, then=None):
+    def control(procs, run):
+        wait_progress(run, "slave-hw", tick)
+        procs[service].send_signal(signal.SIGKILL)
+        if then is not None:
+            then(procs, run)
+
+    return control
+
+
+def test_killing_the_master_sends_the_slave_to_hold_within_stale_ticks():
+    config = cell_config(**{"run.scenario": "free_space", "run.max_ticks": 3500})
+    run = run_cell(config, control=_kill_at("master", 1500))
+    assert run.exit_codes["master"] == -signal.SIGKILL
+    rec = run.records
+    holds = [t for t, c in transitions(rec, "slave") if c == "ENGAGED->HOLD"]
+    assert len(holds) == 1
+    t_hold = holds[0]
+    assert rec["age_s"][t_hold] == config.safety.stale_ticks + 1
+    assert rec["state_s"][-1] == SafetyState.HOLD
+    drift = np.linalg.norm(rec["x_s"][-1] - rec["x_s"][t_hold]) * 1000.0
+    assert drift < 5.0, "the slave holds its position"
+
+
+def test_killing_the_slave_makes_the_master_fade():
+    config = cell_config(**{"run.scenario": "free_space", "run.max_ticks": 3500})
+    run = run_cell(config, control=_kill_at("slave", 1500))
+    rec = run.records
+    fades = [t for t, c in transitions(rec, "master") if c == "ENGAGED->FADE"]
+    assert len(fades) == 1
+    t_fade = fades[0]
+    assert rec["age_m"][t_fade] == config.safety.stale_ticks + 1
+    g = rec["gain_m"][t_fade: t_fade + config.safety.fade_ticks + 2]
+    assert g[0] < 1.0 and np.all(np.diff(g) <= 0.0) and g[-1] == 0.0
+    after = t_fade + config.safety.fade_ticks + 1
+    assert np.abs(rec["tau_m"][after:]).max() < 1e-9, "no reflected force after the fade"
+
+
+def test_restarted_master_rejoins_and_the_pair_reengages_without_a_jump():
+    config = cell_config(**{"run.scenario": "free_space", "run.max_ticks": 7000})
+    restarted = threading.Event()
+
+    def restart(procs, run):
+        wait_progress(run, "slave-hw", 2200)  # the slave has been holding for a while
+        run.spawn("master")
+        restarted.set()
+
+    run = run_cell(config, control=_kill_at("master", 1500, then=restart))
+    assert restarted.is_set()
+    rec = run.records
+    slave = transitions(rec, "slave")
+    assert [c for _, c in slave] == ["INIT->ENGAGED", "ENGAGED->HOLD", "HOLD->ENGAGED"]
+    t_engage = slave[-1][0]
+    step_mm = np.linalg.norm(rec["e_s"][t_engage, :3]) * 1000.0
+    assert step_mm <= 1.0, "re-indexed: the slave does not jump at re-engagement"
+    moves = np.linalg.norm(np.diff(rec["x_s"][t_engage - 5: t_engage + 50], axis=0), axis=1)
+    assert moves.max() * 1000.0 < 1.0
+    assert rec["state_s"][-1] == SafetyState.ENGAGED
+    assert rec["state_m"][-1] == SafetyState.ENGAGED
