@@ -4,8 +4,9 @@ Top row: the two sites side by side, each in its own 3D view because the master'
 slave's bases are separate worlds: the Kraft master with the operator's target (master base
 frame), and the iiwa slave with the table, the wall, its tool frame and the master's tool
 mapped into the common frame. Bottom row: tabs of time series (tracking error Δx, δε̂,
-operator force against the scaled contact force, joint torques, Lyapunov value, loop timing,
-RTT, gains and states) and the text log of transitions, rejections and recorder events.
+operator force against the scaled contact force, joint torques, Lyapunov value, loop
+timing, peer sample age (RTT), gains and states) and the text log of transitions,
+rejections and recorder events.
 
 Entity paths come from :mod:`services.recorder.paths`; the blueprint is sent inside the
 recording by ``RerunSink(..., blueprint=teleop_blueprint())``.
@@ -98,8 +99,12 @@ def loop_timing_view() -> rrb.TimeSeriesView:
 
 
 def rtt_view() -> rrb.TimeSeriesView:
-    """Round-trip time of the pose echo (ticks)."""
-    return rrb.TimeSeriesView(origin="/records/rtt_ticks", name="RTT (ticks)")
+    """Age of the peer sample each controller used (ticks): the round-trip measure of the
+    pose echo (``age_m``, ``age_s``)."""
+    return rrb.TimeSeriesView(
+        origin="/records", contents=["/records/age_m", "/records/age_s"],
+        name="Peer sample age / RTT (ticks)",
+    )
 
 
 def gains_view() -> rrb.TimeSeriesView:

@@ -44,8 +44,11 @@ def test_every_view_of_the_blueprint_shows_recorded_entities(run_dir):
     assert sum(type(v).__name__ == "Spatial3DView" for v in views) == 2
     entities = set(recording.rows) | {"/master", "/slave"}
     for view in views:
-        origin = str(view.origin)
-        assert any(e == origin or e.startswith(origin + "/") for e in entities), origin
+        shown = [str(view.origin)]
+        if isinstance(view.contents, list):  # explicit entities instead of $origin/**
+            shown = [str(c) for c in view.contents]
+        for path in shown:
+            assert any(e == path or e.startswith(path + "/") for e in entities), path
 
 
 def test_report_writes_pngs_and_pages_from_the_recording(run_dir, tmp_path):

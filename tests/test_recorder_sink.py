@@ -139,3 +139,24 @@ def test_web_server_that_cannot_start_is_reported():
     with pytest.raises(RuntimeError, match="serve-web"):
         procs.start_web(bad, ready_timeout_s=20)
     assert procs.web is None
+
+
+def test_vectorised_joint_transforms_match_rerun_compute_transform():
+    import rerun as rr
+
+    from services.recorder.columns import joint_quaternions
+    from services.recorder.scene import JointSpec
+    from sim_hw.kraft_urdf import kraft_urdf_path
+    from sim_hw.slave_site import SlaveSiteConfig
+
+    q = np.linspace(-2.5, 2.5, 11)
+    for urdf, prefix in ((kraft_urdf_path(), "master/"), (SlaveSiteConfig().urdf_path(), "s/")):
+        tree = rr.urdf.UrdfTree.from_file_path(urdf, frame_prefix=prefix)
+        for joint in (j for j in tree.joints() if j.joint_type == "revolute"):
+            spec = JointSpec.of(joint)
+            assert spec.parent_frame.startswith(prefix) and spec.child_frame.startswith(prefix)
+            ref = np.array([joint.compute_transform(float(x), clamp=False)
+                            .quaternion.as_arrow_array().to_pylist()[0] for x in q])
+            mine = joint_quaternions(spec, q)
+            sign = np.sign(np.sum(mine * ref, axis=1))[:, None]  # q and -q are one rotation
+            np.testing.assert_allclose(mine, sign * ref, atol=2e-7)
