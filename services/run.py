@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 
 from services.config import ConfigError, load_config
@@ -40,6 +41,14 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    profile = os.environ.get("TELEOP_PROFILE_DIR")
+    if profile:  # developer aid: per-service cProfile dumps
+        import cProfile
+
+        with cProfile.Profile() as prof:
+            code = run_service(args.name, config)
+        prof.dump_stats(os.path.join(profile, f"{args.name}.prof"))
+        return code
     return run_service(args.name, config)
 
 

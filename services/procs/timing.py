@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import os
+import resource
 import time
 
 import numpy as np
@@ -72,9 +73,15 @@ class LoopStats:
         c = np.asarray(self.computes, dtype=float) / 1e3
         p = np.asarray(self.periods, dtype=float) / 1e3
         misses = None
+        error_p99 = None
         if self.deadline_ns is not None and p.size:
             misses = int(np.sum(p > self.deadline_ns * 1.5 / 1e3))
+            error_p99 = float(np.percentile(np.abs(p - self.deadline_ns / 1e3), 99))
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        cpu_s = usage.ru_utime + usage.ru_stime
         return {
+            "period_error_p99_us": error_p99,
+            "cpu_s": cpu_s,
             "ticks": int(c.size),
             "period_p50_us": float(np.percentile(p, 50)) if p.size else None,
             "period_p99_us": float(np.percentile(p, 99)) if p.size else None,
