@@ -51,9 +51,10 @@ class _PeerBuffer:
             self.lagging = False
 
     def at(self, tick: int):
+        """Newest sample visible at ``tick``: its tick plus its channel delay ≤ ``tick``."""
         keep = []
         for item in self._pending:
-            if item[1].tick <= tick:
+            if item[1].tick + item[2] <= tick:
                 if self.latest is None or item[1].tick >= self.latest[1].tick:
                     self.latest = item
             else:
@@ -157,7 +158,7 @@ def main(config, name: str) -> int:
                 item = peers.at(1 << 62)
             sample, used = None, None
             if item is not None:
-                rx_ns, used = item
+                rx_ns, used, _ = item
                 echo_tick = used.tick
                 if not lockstep:  # age on the receiver's clock, as ticks of this loop
                     age = (time.monotonic_ns() - rx_ns) // period_ns

@@ -14,6 +14,7 @@ import threading
 import time
 
 from services.procs import SERVICES, SIDE_OF
+from services.procs.channels import channel_for
 from services.telemetry import TelemetryWriter
 from services.transport import FifoMailbox, LatestMailbox, Transport
 from services.wire import StreamPublisher
@@ -25,20 +26,35 @@ log = logging.getLogger(__name__)
 
 
 class Inbox:
-    """Messages of one stream, decoded, filtered and counted on Zenoh's thread."""
+    """Messages of one stream, decoded, filtered and counted on Zenoh's thread.
+
+    Items are ``(rx_ns, msg, extra_ticks)``. ``channel`` (optional) sits between the network
+    and the decoder: ``channel(payload, deliver)`` calls ``deliver(payload, extra_ticks)``
+    zero or more times, now or later — the hook of the fault-injection layer
+    (:mod:`services.faults`): loss, duplication, corruption, delay. In lockstep a delay is
+    carried as ``extra_ticks`` (the message becomes visible that many ticks later), in
+    realtime the channel delivers later on the wall clock.
+    """
 
     def __init__(self, expected_type, counters: RejectionCounters, fifo: bool,
-                 expected_sender: str | None = None, maxlen: int = 256) -> None:
+                 expected_sender: str | None = None, maxlen: int = 256, channel=None) -> None:
         self.filter = StreamFilter(expected_type=expected_type, expected_sender=expected_sender)
         self.counters = counters
         self.box = FifoMailbox(maxlen) if fifo else LatestMailbox()
         self._lock = threading.Lock()
+        self._channel = channel
 
     def __call__(self, payload: bytes) -> None:
+        if self._channel is None:
+            self.deliver(payload, 0)
+        else:
+            self._channel(payload, self.deliver)
+
+    def deliver(self, payload: bytes, extra_ticks: int = 0) -> None:
         with self._lock:
             msg = receive(payload, self.filter, self.counters)
         if msg is not None:
-            self.box.put((time.monotonic_ns(), msg))
+            self.box.put((time.monotonic_ns(), msg, extra_ticks))
 
 
 class ServiceRuntime:
@@ -71,7 +87,8 @@ class ServiceRuntime:
     def inbox(self, side: str, stream: str, expected_type, *, fifo: bool,
               sender: str | None = None) -> Inbox:
         expected = None if sender is None else f"{self.config.cell}/{sender}"
-        inbox = Inbox(expected_type, self.counters, fifo, expected)
+        channel = channel_for(self.config, f"{side}/{stream}", self.name)
+        inbox = Inbox(expected_type, self.counters, fifo, expected, channel=channel)
         self.transport.subscribe(self.transport.key(side, stream), inbox)
         return inbox
 
