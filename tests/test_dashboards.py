@@ -4,6 +4,7 @@ PNGs and pages from the recording alone, replay serves the file on loopback, CLI
 from __future__ import annotations
 
 import json
+import socket
 import urllib.request
 
 import pytest
@@ -79,8 +80,6 @@ def test_find_rrd_accepts_a_file_or_a_run_directory(run_dir, tmp_path):
 
 
 def _free_port() -> int:
-    import socket
-
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -97,6 +96,8 @@ def test_replay_web_serves_the_recording_on_loopback(run_dir):
     finally:
         proc.terminate()
         proc.wait(10)
+    with pytest.raises(ConnectionRefusedError):  # the server itself ended, not a wrapper
+        socket.create_connection(("127.0.0.1", port), timeout=5)
 
 
 def test_replay_of_a_missing_file_fails_cleanly(tmp_path):

@@ -3,6 +3,7 @@ web sink served on loopback."""
 
 from __future__ import annotations
 
+import socket
 import threading
 import urllib.request
 
@@ -111,8 +112,6 @@ def test_transitions_rejections_and_loop_stats_round_trip(tmp_path):
 
 
 def _free_port() -> int:
-    import socket
-
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -129,8 +128,11 @@ def test_web_sink_serves_the_bundled_viewer_on_loopback():
         sink.log_rows(*_rows(0, 10), 0)
         sink.flush()
     finally:
+        web = sink._procs.web
         sink.close()
-    assert sink._procs.web is None
+    assert web.poll() is not None and sink._procs.web is None  # the server itself ended
+    with pytest.raises(ConnectionRefusedError):
+        socket.create_connection(("127.0.0.1", config.web_port), timeout=5)
 
 
 def test_web_server_that_cannot_start_is_reported():

@@ -12,9 +12,10 @@
 
 from __future__ import annotations
 
+import importlib.util
+import os
 import shutil
 import subprocess
-import sys
 import threading
 from collections import deque
 from pathlib import Path
@@ -55,13 +56,22 @@ class SinkConfig(BaseModel):
 
 
 def rerun_executable() -> str:
-    """The ``rerun`` CLI of the installed rerun-sdk (next to this interpreter first)."""
-    beside = Path(sys.executable).with_name("rerun")
-    if beside.exists():
-        return str(beside)
+    """The ``rerun`` binary of the installed rerun-sdk (``RERUN_CLI_PATH`` overrides).
+
+    The ``rerun`` script on PATH is a Python wrapper that runs this binary as a child: a
+    process started through it and then terminated would leave the binary running, so the
+    binary itself is started here."""
+    override = os.environ.get("RERUN_CLI_PATH")
+    if override:
+        return override
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec is not None and spec.origin is not None:
+        binary = Path(spec.origin).with_name("rerun")
+        if binary.exists():
+            return str(binary)
     found = shutil.which("rerun")
     if found is None:
-        raise FileNotFoundError("the rerun executable (rerun-sdk's CLI) is not on PATH")
+        raise FileNotFoundError("the rerun executable (rerun-sdk's CLI) is not installed")
     return found
 
 
