@@ -1,175 +1,23 @@
-"""Stability measures of the paper: the Liapunov function (eqs. 46, 59-63), the mean eigenvalue
-of the linearised slave (eqs. 34-35) and the describing-function limit-cycle check of the
-single master joint with the preload function (Fig. 5, eqs. 64-65).
-
-Gains are accepted as 1-D arrays (the diagonal, as in eqs. 18-19 and 29-30) or full matrices.
-"""
+"""Describing functions of the preload function and of Coulomb friction, and the
+limit-cycle check of one master joint with the PLF (Fig. 5, eqs. 64-65)."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import astuple, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
 from teleop_core._validate import as_array
+from teleop_core.stability._common import _positive, _vector
 
 __all__ = [
     "LimitCycleResult",
-    "LyapunovTerms",
     "coulomb_describing_function",
     "limit_cycle_check",
-    "linearised_slave",
-    "lyapunov",
-    "lyapunov_rate",
-    "mean_eigenvalue",
     "plf_describing_function",
     "preload_describing_function",
 ]
-
-
-def _vector(name: str, value) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: not a numeric array ({exc})") from None
-    if arr.ndim != 1:
-        raise ValueError(f"{name}: expected a 1-D array, got shape {arr.shape}")
-    return as_array(name, arr, arr.shape)
-
-
-def _gain(name: str, value, k: int) -> np.ndarray:
-    """A k×k gain matrix from a diagonal (shape (k,)) or a full matrix (k, k)."""
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.ndim == 1:
-        return np.diag(as_array(name, arr, (k,)))
-    return as_array(name, arr, (k, k))
-
-
-def _quad(x: np.ndarray, K: np.ndarray) -> float:
-    return 0.5 * float(x @ K @ x)
-
-
-def _positive(name: str, value: float, strict: bool = True) -> float:
-    v = float(as_array(name, value, ()))
-    if v < 0.0 or (strict and v == 0.0):
-        raise ValueError(f"{name}: must be {'> 0' if strict else '>= 0'}, got {v}")
-    return v
-
-
-# ---------------------------------------------------------------- Liapunov function
-
-
-@dataclass(frozen=True)
-class LyapunovTerms:
-    """The terms of L (eq. 46, augmented by eq. 60); ``total`` is their sum."""
-
-    kinetic_master: float
-    kinetic_slave: float
-    coupling: float
-    hand: float
-    elbow: float
-    environment: float
-
-    @property
-    def total(self) -> float:
-        return float(sum(astuple(self)))
-
-
-def _optional_term(e_name: str, e, k_name: str, K) -> float:
-    if e is None and K is None:
-        return 0.0
-    if e is None or K is None:
-        raise ValueError(f"{e_name if e is None else k_name}: required when the other is given")
-    x = _vector(e_name, e)
-    return _quad(x, _gain(k_name, K, x.size))
-
-
-def lyapunov(
-    qd_m, M_m, qd_s, M_s, e, K_p1, alpha: float = 1.0, *, e_hand=None, K_p2=None,
-    e_elb=None, K_pselb=None, e_env=None, K_psext=None,
-) -> LyapunovTerms:  # fmt: skip
-    """L of eq. (46) with the environment term of eq. (60), from the current states:
-
-    ``L = ½ q̇_mᵀ M_m q̇_m + ½ α q̇_sᵀ M_s q̇_s + ½ eᵀ K_p1 e + ½ e_handᵀ K_p2 e_hand
-    + ½ α e_elbᵀ K_pselb e_elb + ½ α e_envᵀ K_psext e_env``
-
-    * ``e = [Δx; δε̂]`` (x̂_s − x̂_m and eq. 15), ``K_p1 = K_pm = α K_ps`` (eq. 55).
-    * ``e_hand = x_des − x_m``, the operator's hand spring, ``K_p2 = K_phand`` (eq. 57).
-    * ``e_elb = x̂_elb^des − x̂_elb``; the elbow gain is ``K_elb = α K_pselb`` (eq. 58).
-    * ``e_env = x_s − x_E``; eq. (60)'s ``K_p3 = α K_psext`` (eq. 62).
-
-    The optional pairs default to zero (absent). With the gain relations above and the
-    passive hand/environment models, dL/dt is :func:`lyapunov_rate` ≤ 0 (eqs. 59, 63).
-    """
-    a = _positive("alpha", alpha)
-    qm, qs = _vector("qd_m", qd_m), _vector("qd_s", qd_s)
-    ev = _vector("e", e)
-    return LyapunovTerms(
-        kinetic_master=_quad(qm, as_array("M_m", M_m, (qm.size, qm.size))),
-        kinetic_slave=a * _quad(qs, as_array("M_s", M_s, (qs.size, qs.size))),
-        coupling=_quad(ev, _gain("K_p1", K_p1, ev.size)),
-        hand=_optional_term("e_hand", e_hand, "K_p2", K_p2),
-        elbow=a * _optional_term("e_elb", e_elb, "K_pselb", K_pselb),
-        environment=a * _optional_term("e_env", e_env, "K_psext", K_psext),
-    )
-
-
-def lyapunov_rate(
-    e_dot, K_vm, qd_s, k_damp: float, alpha: float = 1.0, *, xd_m=None, K_vhand=None,
-    xd_s=None, K_vsext=None,
-) -> float:  # fmt: skip
-    """dL/dt predicted by eqs. (59) and (63) (≤ 0: the dissipation of the closed loop):
-
-    ``−ẋ_mᵀ K_vhand ẋ_m − α ẋ_sᵀ K_vsext ẋ_s − ėᵀ K_vm ė − α k_damp q̇_sᵀ q̇_s``
-    """
-    a = _positive("alpha", alpha)
-    kd = _positive("k_damp", k_damp, strict=False)
-    ed, qs = _vector("e_dot", e_dot), _vector("qd_s", qd_s)
-    rate = -2.0 * _quad(ed, _gain("K_vm", K_vm, ed.size)) - a * kd * float(qs @ qs)
-    rate -= 2.0 * _optional_term("xd_m", xd_m, "K_vhand", K_vhand)
-    rate -= 2.0 * a * _optional_term("xd_s", xd_s, "K_vsext", K_vsext)
-    return rate
-
-
-# ---------------------------------------------------------------- mean eigenvalue
-
-
-def linearised_slave(M_s, J_s, K_ps, K_vs, k_damp: float) -> np.ndarray:
-    """The 2n×2n first-order form of eq. (34), state ``[δq_s; δq̇_s]``:
-
-    ``[[0, I], [−M⁻¹ Jᵀ K_ps J, −M⁻¹ (Jᵀ K_vs J + k_damp I)]]``
-    """
-    M, J, Kp, D = _slave_terms(M_s, J_s, K_vs, k_damp, K_ps)
-    n = M.shape[0]
-    top = np.hstack([np.zeros((n, n)), np.eye(n)])
-    bottom = np.hstack([-np.linalg.solve(M, J.T @ Kp @ J), -np.linalg.solve(M, D)])
-    return np.vstack([top, bottom])
-
-
-def mean_eigenvalue(M_s, J_s, K_vs, k_damp: float) -> float:
-    """σ of eq. (35): ``−trace(M_s⁻¹ J_sᵀ K_vs J_s + k_damp M_s⁻¹) / (2n)``.
-
-    The mean of the 2n eigenvalues of :func:`linearised_slave` (the trace of that matrix over
-    2n), whatever K_ps: the average damping of the slave [Asada,87].
-    """
-    M, _, _, D = _slave_terms(M_s, J_s, K_vs, k_damp, None)
-    return -float(np.trace(np.linalg.solve(M, D))) / (2 * M.shape[0])
-
-
-def _slave_terms(M_s, J_s, K_vs, k_damp, K_ps):
-    J = np.asarray(J_s, dtype=np.float64)
-    if J.ndim != 2:
-        raise ValueError(f"J_s: expected a 2-D (k, n) array, got shape {J.shape}")
-    J = as_array("J_s", J, J.shape)
-    k, n = J.shape
-    M = as_array("M_s", M_s, (n, n))
-    D = J.T @ _gain("K_vs", K_vs, k) @ J + _positive("k_damp", k_damp, False) * np.eye(n)
-    Kp = None if K_ps is None else _gain("K_ps", K_ps, k)
-    return M, J, Kp, D
-
-
-# ---------------------------------------------------------------- describing functions
 
 
 def preload_describing_function(amplitude, preload, threshold: float = 0.0):
@@ -203,7 +51,6 @@ def coulomb_describing_function(velocity_amplitude, coulomb):
     return 4.0 * float(coulomb) / (math.pi * np.asarray(velocity_amplitude, dtype=np.float64))
 
 
-# ---------------------------------------------------------------- limit cycles (eqs. 64-65)
 
 
 @dataclass(frozen=True)
