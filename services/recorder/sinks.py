@@ -1,8 +1,9 @@
 """Where a recording goes: a spawned native viewer, a web viewer served on this machine, an
 .rrd file, any combination (:class:`SinkConfig`), and the processes that serve them.
 
-* ``spawn``: the native viewer (``rerun`` executable of the installed package), spawned with
-  its gRPC server on ``127.0.0.1:viewer_port``; the recording streams to it over gRPC.
+* ``spawn``: the native viewer (the ``rerun`` binary of the installed package), started
+  detached with its gRPC server on ``<bind>:viewer_port`` (reused if one already listens);
+  the recording streams to it over gRPC.
 * ``web``: ``rerun --serve-web --bind <bind>`` started as a child process: it hosts the web
   viewer (HTML + wasm shipped inside the installed ``rerun-sdk`` wheel, nothing fetched from
   the network) on ``http://<bind>:web_port`` and a gRPC proxy on ``web_grpc_port`` that the
@@ -15,8 +16,10 @@ from __future__ import annotations
 import importlib.util
 import os
 import shutil
+import socket
 import subprocess
 import threading
+import time
 from collections import deque
 from pathlib import Path
 from urllib.parse import quote
@@ -24,7 +27,8 @@ from urllib.parse import quote
 import rerun as rr
 from pydantic import BaseModel, ConfigDict, Field
 
-__all__ = ["SinkConfig", "SinkProcesses", "open_sinks", "rerun_executable"]
+__all__ = ["SinkConfig", "SinkProcesses", "open_sinks", "rerun_executable", "spawn_viewer",
+           "web_command"]
 
 
 class SinkConfig(BaseModel):
@@ -132,6 +136,39 @@ class SinkProcesses:
         self.web = None
 
 
+def _port_open(host: str, port: int) -> bool:
+    try:
+        with socket.create_connection((host, port), timeout=0.5):
+            return True
+    except OSError:
+        return False
+
+
+def spawn_viewer(config: SinkConfig, ready_timeout_s: float = 20.0) -> subprocess.Popen | None:
+    """Start the native viewer detached (it outlives the recorder), its gRPC server bound to
+    ``config.bind``, unless one already listens there; wait until it accepts connections.
+
+    (``rr.spawn`` would bind the viewer's server to all interfaces.)"""
+    if _port_open(config.bind, config.viewer_port):
+        return None
+    proc = subprocess.Popen(
+        [rerun_executable(), "--bind", config.bind, "--port", str(config.viewer_port),
+         "--memory-limit", config.memory_limit, "--expect-data-soon"],
+        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + ready_timeout_s
+    while not _port_open(config.bind, config.viewer_port):
+        if proc.poll() is not None:
+            raise RuntimeError(f"the rerun viewer exited at start (code {proc.returncode}); "
+                               "is there a display?")
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"the rerun viewer did not listen on {config.bind}:"
+                               f"{config.viewer_port} within {ready_timeout_s} s")
+        time.sleep(0.05)
+    return proc
+
+
 def open_sinks(rec: rr.RecordingStream, config: SinkConfig) -> SinkProcesses:
     """Attach the sinks of ``config`` to ``rec`` (replacing any it had)."""
     procs = SinkProcesses()
@@ -140,8 +177,8 @@ def open_sinks(rec: rr.RecordingStream, config: SinkConfig) -> SinkProcesses:
         Path(config.rrd_path).parent.mkdir(parents=True, exist_ok=True)
         sinks.append(rr.FileSink(config.rrd_path))
     if config.spawn:
-        rec.spawn(port=config.viewer_port, connect=False, memory_limit=config.memory_limit)
-        sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{config.viewer_port}/proxy"))
+        spawn_viewer(config)
+        sinks.append(rr.GrpcSink(f"rerun+http://{config.bind}:{config.viewer_port}/proxy"))
     if config.web:
         procs.start_web(config)
         sinks.append(rr.GrpcSink(config.web_grpc_url))
