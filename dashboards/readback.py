@@ -79,6 +79,13 @@ def records_from_table(table: pa.Table) -> Records:
     cols = {name.split(":", 1)[0]: table.column(name)
             for name in table.column_names if name.endswith(":" + _SCALARS)}
 
+    wanted = [p for name in record_fields(0, 0) if name != "tick"
+              for p, _, _ in paths.field_entity(name)]
+    missing = [p for p in wanted if p not in cols]
+    if missing:
+        raise ValueError(f"recording: no {missing} (written by another version of the "
+                         "record fields?)")
+
     def field_data(name: str) -> np.ndarray:
         parts = [_matrix(cols[path], path) for path, _, _ in paths.field_entity(name)]
         return np.concatenate(parts, axis=1)

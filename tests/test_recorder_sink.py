@@ -162,3 +162,12 @@ def test_vectorised_joint_transforms_match_rerun_compute_transform():
             mine = joint_quaternions(spec, q)
             sign = np.sign(np.sum(mine * ref, axis=1))[:, None]  # q and -q are one rotation
             np.testing.assert_allclose(mine, sign * ref, atol=2e-7)
+
+
+def test_recording_without_a_record_field_is_refused_by_name(tmp_path):
+    sink = _sink(tmp_path)
+    arrays, phase = _rows(0, 5)
+    sink.log_rows({k: v for k, v in arrays.items() if k != "q_s"}, phase, 0)
+    sink.close()
+    with pytest.raises(ValueError, match="/records/q_s"):
+        load_recording(tmp_path / "g.rrd")
