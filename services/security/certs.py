@@ -35,6 +35,7 @@ __all__ = [
     "DEFAULT_IDENTITIES",
     "CertPaths",
     "IdentityPaths",
+    "add_identities",
     "identity_paths",
     "init_certs",
     "issue_identity",

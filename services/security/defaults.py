@@ -1,0 +1,84 @@
+"""The default access policy of one teleoperation cell (docs/security.md, threat model).
+
+Keys are relative to ``<prefix>/<cell>/``. Each control side publishes its own pose, torque
+command, status and telemetry and subscribes to the peer's pose, its own hardware's joint
+state and the system side; each hardware process publishes its joint state and subscribes to
+its own torque command (and the system side, for clock and stop requests); the recorder only
+reads; the router may do anything (it is the trusted hub, and another router is the only
+remote that would present its certificate).
+
+Presence keys follow ``Transport.declare_presence(side, service)``:
+``<side>/presence/<service>``. The recorder announces itself as ``system/presence/recorder``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Literal
+
+from services.security.policy import AccessPolicy, Grant, Subject
+
+__all__ = ["DEFAULT_GRANTS", "Auth", "default_policy"]
+
+Auth = Literal["cert", "usrpwd", "both"]
+
+
+def _control(side: str, peer: str) -> Grant:
+    return Grant(
+        subject=side,
+        publish=[
+            f"{side}/pose",
+            f"{side}/hw/torque_cmd",
+            f"{side}/status",
+            f"{side}/telemetry",
+            f"{side}/telemetry/**",
+        ],
+        subscribe=[f"{peer}/pose", f"{side}/hw/joint_state", "system/**"],
+        liveliness=[f"{side}/presence/**"],
+    )
+
+
+def _hardware(side: str) -> Grant:
+    return Grant(
+        subject=f"{side}-hw",
+        publish=[f"{side}/hw/joint_state"],
+        subscribe=[f"{side}/hw/torque_cmd", "system/**"],
+        liveliness=[f"{side}/presence/**"],
+    )
+
+
+#: The grants of the default cell policy, one per identity of certs.DEFAULT_IDENTITIES.
+DEFAULT_GRANTS: tuple[Grant, ...] = (
+    _control("master", "slave"),
+    _control("slave", "master"),
+    _hardware("master"),
+    _hardware("slave"),
+    Grant(subject="recorder", subscribe=["**"], liveliness=["system/presence/recorder"]),
+    Grant(subject="router", publish=["**"], subscribe=["**"], liveliness=["**"]),
+)
+
+
+def _subject(name: str, auth: Auth, interfaces: list[str]) -> Subject:
+    cert = [name] if auth in ("cert", "both") else []
+    user = [name] if auth in ("usrpwd", "both") else []
+    return Subject(cert_common_names=cert, usernames=user, interfaces=interfaces)
+
+
+def default_policy(
+    auth: Auth = "cert",
+    *,
+    extra_grants: Iterable[Grant] = (),
+    interfaces: Iterable[str] = (),
+) -> AccessPolicy:
+    """The cell policy: identity ``X`` is the certificate CN ``X`` and/or the user name ``X``.
+
+    ``auth="both"`` requires both (Zenoh ANDs the lists of a subject). ``extra_grants`` add
+    identities or widen existing ones; a grant for an identity not in the default set adds a
+    subject of that name. ``interfaces`` restricts every subject to those local interfaces.
+    """
+    if auth not in ("cert", "usrpwd", "both"):
+        raise ValueError(f"auth: must be 'cert', 'usrpwd' or 'both', got {auth!r}")
+    grants = [*DEFAULT_GRANTS, *extra_grants]
+    names = list(dict.fromkeys(g.subject for g in grants))
+    subjects = {n: _subject(n, auth, list(interfaces)) for n in names}
+    return AccessPolicy(subjects=subjects, grants=grants)
