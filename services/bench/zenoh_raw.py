@@ -11,10 +11,9 @@ spawns this file again as an echo peer that connects to it, and measures the rou
 - ``channel``: a ``RingChannel`` handler drained by a blocking ``recv()`` in the caller
   (``recv`` has no timeout: if the echo peer died, this mode would hang).
 
-Usage::
-
-    /work/venv/bin/python benchmarks/bench_zenoh_raw.py [--quick]
-
+Usage: ``teleop bench --only zenoh``, or
+``/work/venv/bin/python benchmarks/bench_zenoh_raw.py [--quick] [--json]`` (a thin wrapper of
+this module; the echo peer is ``python -m services.bench.zenoh_raw --echo ...``).
 ``run(quick)`` returns a dict of figures (microseconds) for use by other tools.
 """
 
@@ -33,6 +32,10 @@ import uuid
 import numpy as np
 import zenoh
 from zenoh.handlers import Callback, RingChannel
+
+from services.bench.result import entry
+
+__all__ = ["RECEIVE_MODES", "bench", "main", "open_session", "run", "run_mode"]
 
 RECEIVE_MODES = ("indirect", "direct", "channel")
 _TIMEOUT_S = 5.0
@@ -169,7 +172,7 @@ def run_mode(mode: str, n: int) -> dict[str, object]:
     endpoint = f"tcp/127.0.0.1:{port}"
     session = open_session([endpoint], [])
     peer = subprocess.Popen(
-        [sys.executable, __file__, "--echo", prefix, endpoint, mode],
+        [sys.executable, "-m", "services.bench.zenoh_raw", "--echo", prefix, endpoint, mode],
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         text=True,
@@ -193,13 +196,37 @@ def run_mode(mode: str, n: int) -> dict[str, object]:
     return {"back_to_back": _stats(b2b), "paced_1khz": _stats(paced), "put_us": put_us}
 
 
-def run(quick: bool = True) -> dict[str, object]:
+def run(quick: bool = True, modes: tuple[str, ...] = RECEIVE_MODES) -> dict[str, object]:
     """Figures for every receive mode; quick uses 300 round trips per series, else 5000."""
     n = 300 if quick else 5_000
     out: dict[str, object] = {"zenoh": importlib.metadata.version("eclipse-zenoh"), "n": n}
-    for mode in RECEIVE_MODES:
+    for mode in modes:
         out[mode] = run_mode(mode, n)
     return out
+
+
+#: DESIGN.md: loopback RTT p50 "about 0.38 ms when pinged at 1 kHz" (a reference, not a
+#: requirement of ours: this is Zenoh's floor, below the stack).
+REFERENCE_PACED_P50_US = 380.0
+
+
+def bench(quick: bool, context: dict) -> dict[str, dict]:
+    """``{"zenoh_raw_rtt": entry}``; leaves the raw figures in ``context["zenoh_raw"]``."""
+    res = run(quick)
+    context["zenoh_raw"] = res
+    figures: dict[str, float] = {"round_trips_per_series": res["n"]}
+    for mode in RECEIVE_MODES:
+        for series, short in (("back_to_back", "b2b"), ("paced_1khz", "paced")):
+            s = res[mode][series]
+            figures[f"{mode}_{short}_p50_us"] = s["p50_us"]
+            figures[f"{mode}_{short}_p99_us"] = s["p99_us"]
+        figures[f"{mode}_put_no_subscriber_us"] = res[mode]["put_us"]
+    return {"zenoh_raw_rtt": entry(
+        figures, "indirect_paced_p50_us", REFERENCE_PACED_P50_US, "µs",
+        "teleop bench --only zenoh",
+        note="64 B ping-pong between two processes on loopback, no project code; target is "
+             "DESIGN.md's earlier measurement (0.38 ms at 1 kHz), a reference, not a bound",
+    )}
 
 
 def _print(results: dict[str, object]) -> None:
@@ -214,13 +241,21 @@ def _print(results: dict[str, object]) -> None:
         print(f"{mode:9s} put (no subscriber) {r['put_us']:.2f} us")
 
 
-if __name__ == "__main__":
-    if len(sys.argv) == 5 and sys.argv[1] == "--echo":
-        _echo_main(sys.argv[2], sys.argv[3], sys.argv[4])
-        sys.exit(0)
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) == 4 and argv[0] == "--echo":
+        _echo_main(argv[1], argv[2], argv[3])
+        return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="300 round trips per series")
     parser.add_argument("--json", action="store_true", help="print the result dict as JSON")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     res = run(quick=args.quick)
-    print(json.dumps(res, indent=2)) if args.json else _print(res)
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        _print(res)
+
+
+if __name__ == "__main__":
+    main()
