@@ -4,10 +4,12 @@
         --prefix P [--policy policy.json] [--dictionary users.txt]
     python tests/security_peer.py publish --connect tls/127.0.0.1:PORT --prefix P \
         [--certs DIR --identity NAME] [--ca FILE] [--no-cert] [--no-mtls] \
-        [--user U --password W] --key slave/pose [--key ...] [--put TEXT ...]
+        [--user U --password W] --key slave/pose [--key ...] [--put TEXT ...] \
+        [--presence side/service ...]
 
 Line protocol on stdout (one line each, flushed):
-* ``READY <zid> [matched=<k>:<bool>,...]`` once the session is open (a publisher first waits
+* ``READY <zid> [matched=<k>:<bool>,...]`` once the session is open and its presence tokens
+  (``--presence``) are declared (a publisher first waits
   up to ``--match-timeout`` for a subscriber on each key; ``matched`` tells whether its puts
   will leave the process);
 * ``REFUSED <error>`` (exit code 3) if the session could not be opened (connection refused);
@@ -90,6 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--policy")
     parser.add_argument("--key", action="append", default=[])
     parser.add_argument("--put", action="append", default=[])
+    parser.add_argument("--presence", action="append", default=[], help="side/service")
     parser.add_argument("--match-timeout", type=float, default=5.0)
     args = parser.parse_args(argv)
 
@@ -108,6 +111,10 @@ def main(argv: list[str] | None = None) -> int:
         for rel in args.key:
             side, stream = rel.split("/", 1)
             pubs.append(transport.publisher(transport.key(side, stream)))
+        tokens = []  # keep them: a dropped token is undeclared
+        for name in args.presence:
+            side, service = name.split("/", 1)
+            tokens.append(transport.declare_presence(side, service))
         matched = [f"{p.key}:{p.wait_matched(args.match_timeout)}" for p in pubs]
         _say("READY", transport.zid, "matched=" + ",".join(matched))
         for text in args.put:

@@ -203,19 +203,51 @@ def test_intruder_cannot_command_the_slave(
 
 
 def test_acl_is_what_stops_the_other_identity(certs: Path, tmp_path: Path) -> None:
-    """Control experiment: grant the recorder the slave's keys and the same intruder gets in."""
-    widened = default_policy(extra_grants=[Grant(subject="recorder", publish=list(INTRUDER_KEYS))])
-    open_cell = Cell(certs, tmp_path, widened)
-    intruder = open_cell.publisher(
-        "--certs", str(certs), "--identity", "recorder", "--put", "INTRUDER-allowed"
+    """Control experiment: grant the recorder the slave's keys and the same intruder gets in
+    (so the negative cases above fail for the reason they claim)."""
+    widened = default_policy(
+        extra_grants=[
+            Grant(subject="recorder", publish=list(INTRUDER_KEYS), liveliness=["slave/**"])
+        ]
     )
+    open_cell = Cell(certs, tmp_path, widened)
+    watcher = open_cell.transports[0].watch_presence()
+    intruder = open_cell.publisher(
+        "--certs", str(certs), "--identity", "recorder", "--put", "INTRUDER-allowed",
+        "--presence", "slave/impostor",
+    )  # fmt: skip
     try:
         assert intruder.expect("READY", "REFUSED", timeout=EVENT_TIMEOUT_S).startswith("READY")
         for key in INTRUDER_KEYS:
             assert open_cell.logs[key].wait_payload(b"INTRUDER-allowed"), key
+        assert watcher.wait_for(["slave/impostor"], timeout=EVENT_TIMEOUT_S), watcher.alive
     finally:
         intruder.close()
         open_cell.close()
+
+
+def test_presence_cannot_be_spoofed(cell: Cell) -> None:
+    """The recorder may not declare a token on the slave's side; the master may on its own."""
+    watcher = cell.transports[0].watch_presence()  # the slave's session
+    impostor = cell.publisher(
+        "--certs", str(cell.certs), "--identity", "recorder", "--presence", "slave/impostor",
+        keys=[],
+    )  # fmt: skip
+    master = None
+    try:
+        assert impostor.expect("READY", "REFUSED", timeout=EVENT_TIMEOUT_S).startswith("READY")
+        master = cell.publisher(
+            "--certs", str(cell.certs), "--identity", "master", "--presence", "master/control",
+            keys=[],
+        )  # fmt: skip
+        assert master.expect("READY", "REFUSED", timeout=EVENT_TIMEOUT_S).startswith("READY")
+        assert watcher.wait_for(["master/control"], timeout=EVENT_TIMEOUT_S), watcher.alive
+        assert not watcher.wait_for(["slave/impostor"], timeout=GRACE_S), watcher.alive
+    finally:
+        impostor.close()
+        if master is not None:
+            master.close()
+        watcher.close()
 
 
 # --------------------------------------------------------------------------- direct peer links
