@@ -17,6 +17,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, PositiveInt, ValidationError
 
+from services.faults import Impairment
 from services.transport import ZenohConfig
 from sim_hw.master_site import MasterSiteConfig
 from sim_hw.slave_site import SlaveSiteConfig
@@ -68,6 +69,7 @@ class CellConfig(BaseModel):
     master_site: MasterSiteConfig = Field(default_factory=MasterSiteConfig)
     slave_site: SlaveSiteConfig = Field(default_factory=SlaveSiteConfig)
     transport: ZenohConfig = Field(default_factory=ZenohConfig)
+    impairments: list[Impairment] = []
 
 
 def _set_path(data: dict[str, Any], path: list[str], value: Any) -> None:

@@ -1,0 +1,66 @@
+"""Scripted fault and latency injection (docs/faults.md).
+
+* Network impairments of one stream at its receiver(s) — delay, jitter, loss, bursty loss
+  (Gilbert-Elliott), duplication, reordering, bit corruption, blackout, rate limit — run
+  inside the receiving service as the ``channel`` of its inbox
+  (:func:`build_channel`, called by ``services.procs.channels.channel_for``).
+* Process faults — kill, freeze, restart — start inside the faulted service at an exact
+  tick and are completed by the orchestrator's ``control`` hook (:func:`fault_control`).
+
+Both kinds are entries of ``CellConfig.impairments`` (:data:`Impairment`, told apart by
+``kind``). In lockstep every decision is a pure function of (seed, stream, message tick).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import Field
+
+from services.faults.channel import LOST, build_channel
+from services.faults.counts import expected_injections
+from services.faults.models import (
+    Blackout,
+    BurstLoss,
+    Corrupt,
+    Delay,
+    Duplicate,
+    Jitter,
+    Loss,
+    RateLimit,
+    Reorder,
+    StreamImpairment,
+)
+from services.faults.plan import Decision, StreamPlan
+from services.faults.process import Freeze, Kill, ProcessFault, Restart, fault_control
+
+__all__ = [
+    "LOST",
+    "Blackout",
+    "BurstLoss",
+    "Corrupt",
+    "Decision",
+    "Delay",
+    "Duplicate",
+    "Freeze",
+    "Impairment",
+    "Jitter",
+    "Kill",
+    "Loss",
+    "ProcessFault",
+    "RateLimit",
+    "Reorder",
+    "Restart",
+    "StreamImpairment",
+    "StreamPlan",
+    "build_channel",
+    "expected_injections",
+    "fault_control",
+]
+
+#: One entry of ``CellConfig.impairments``: a network impairment or a process fault.
+Impairment = Annotated[
+    Delay | Jitter | Loss | BurstLoss | Duplicate | Reorder | Corrupt | Blackout | RateLimit
+    | Kill | Freeze | Restart,
+    Field(discriminator="kind"),
+]

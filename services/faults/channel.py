@@ -1,0 +1,181 @@
+"""``build_channel(config, stream, receiver)``: the impairment channel of one receiver.
+
+The channel sits in the receiving service between Zenoh and the decoder (the ``channel``
+hook of :class:`services.procs.runtime.Inbox`): ``channel(payload, deliver)`` reads the
+message's tick from its header (bytes 16..24, docs/protocol.md §3), asks the
+:class:`~services.faults.plan.StreamPlan` what happens to it and calls
+``deliver(payload, extra_ticks)`` zero or more times. It never blocks.
+
+Lockstep (``clock = "sim"``): delays are ``extra_ticks`` (the pose becomes visible that many
+ticks later). A lost pose is delivered as a *tombstone* — the intact bytes with
+``extra_ticks = LOST`` (never visible) — so that the receiver, which waits for the peer pose
+of tick k − d while the peer is in step, knows the pose of that tick will not come and does
+not stall until ``run.lockstep_timeout_s`` (without it, a loss in both directions at the
+same tick, or a burst longer than d + 1 ticks, deadlocks the two loops for that timeout).
+A corrupted pose is delivered corrupted (the decoder rejects and counts it) and then as a
+tombstone. Each tick is impaired once: the lockstep loops re-send their last message while
+they wait (a fresh seq, the same tick), and a re-sent copy of an impaired tick is delivered
+plainly (or as a tombstone if the tick was lost or corrupted), so the receivers' rejection
+counters equal the injections. Streams other than ``*/pose`` get no tombstones and no
+delays in lockstep (their loops ignore ``extra_ticks``).
+
+Realtime: a :class:`_Scheduler` thread delivers delayed copies on the wall clock; a lost
+message is simply not delivered; a reordered (held back) one arrives after newer ones and
+is counted ``out_of_order`` by the receiver's filter.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import struct
+import threading
+import time
+
+from services.faults.plan import StreamPlan
+from services.faults.rng import uniform
+
+__all__ = ["LOST", "build_channel", "corrupt_payload", "framing_bits", "header_tick"]
+
+#: ``extra_ticks`` of a tombstone: far beyond any run, so the pose is never visible.
+LOST = 1 << 40
+
+_HEADER_BYTES = (0, 1, 2, 3, 5, 6, 7)
+#: Reserved body bytes per message type (docs/protocol.md §4): always checked to be zero.
+_RESERVED_BODY = {1: range(66, 72), 2: range(66, 72), 3: range(82, 88)}
+
+
+def header_tick(payload: bytes) -> int:
+    """The tick of a protocol message, or −1 if ``payload`` is not one."""
+    if len(payload) < 24 or payload[:2] != b"TL":
+        return -1
+    return struct.unpack_from("<q", payload, 16)[0]
+
+
+def framing_bits(payload: bytes) -> list[int]:
+    """Bit indices that the decoder always validates: any flip among them is rejected."""
+    body = _RESERVED_BODY.get(payload[3], ()) if len(payload) > 3 else ()
+    return [8 * b + i for b in (*_HEADER_BYTES, *body) if b < len(payload) for i in range(8)]
+
+
+def corrupt_payload(payload: bytes, key: int, tick: int, bits: int, positions: str) -> bytes:
+    """``payload`` with ``bits`` distinct bits flipped, chosen by draws of (key, tick)."""
+    candidates = framing_bits(payload) if positions == "framing" else range(8 * len(payload))
+    pool = list(candidates)
+    out = bytearray(payload)
+    for i in range(min(bits, len(pool))):  # partial Fisher-Yates: distinct positions
+        j = i + int(uniform(key, tick, 2 + i) * (len(pool) - i))
+        pool[i], pool[j] = pool[j], pool[i]
+        out[pool[i] // 8] ^= 1 << (pool[i] % 8)
+    return bytes(out)
+
+
+class _SimChannel:
+    def __init__(self, plan: StreamPlan, tombstones: bool, trigger=None) -> None:
+        self.plan, self.tombstones, self.trigger = plan, tombstones, trigger
+        self._seen: set[int] = set()
+        self._lock = threading.Lock()
+
+    def __call__(self, payload: bytes, deliver) -> None:
+        tick = header_tick(payload)
+        if self.trigger is not None:
+            self.trigger.check(tick)
+        if tick < 0 or not self.plan:
+            deliver(payload, 0)
+            return
+        with self._lock:
+            first = tick not in self._seen
+            self._seen.add(tick)
+            d = self.plan.decide(tick, len(payload))
+            stage = self.plan.corrupt_stage(tick) if d.corrupt and first else None
+        pose = self.tombstones
+        if d.lost is not None or d.corrupt:
+            if stage is not None:
+                imp = stage.imp
+                deliver(corrupt_payload(payload, stage.key, tick, imp.bits, imp.positions),
+                        d.extra_ticks(self.plan.rate_hz) if pose else 0)
+            if pose:
+                deliver(payload, LOST)
+            return
+        extra = d.extra_ticks(self.plan.rate_hz) if pose else 0
+        deliver(payload, extra)
+        if first:
+            for _ in range(d.copies):
+                deliver(payload, extra)
+
+
+class _Scheduler:
+    """A thread that calls ``deliver(payload, 0)`` at due wall-clock times (FIFO on ties)."""
+
+    def __init__(self) -> None:
+        self._heap: list = []
+        self._order = itertools.count()
+        self._cond = threading.Condition()
+        threading.Thread(target=self._run, daemon=True, name="faults-scheduler").start()
+
+    def at(self, due: float, deliver, payload: bytes) -> None:
+        with self._cond:
+            heapq.heappush(self._heap, (due, next(self._order), deliver, payload))
+            self._cond.notify()
+
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                while not self._heap or self._heap[0][0] > time.monotonic():
+                    timeout = None if not self._heap else self._heap[0][0] - time.monotonic()
+                    self._cond.wait(timeout)
+                _, _, deliver, payload = heapq.heappop(self._heap)
+            deliver(payload, 0)
+
+
+class _RealtimeChannel:
+    def __init__(self, plan: StreamPlan, trigger=None) -> None:
+        self.plan, self.trigger = plan, trigger
+        self._scheduler: _Scheduler | None = None
+        self._lock = threading.Lock()
+        self._t0 = time.monotonic()
+
+    def _send(self, delay_s: float, deliver, payload: bytes) -> None:
+        if delay_s <= 0.0:
+            deliver(payload, 0)
+            return
+        if self._scheduler is None:
+            self._scheduler = _Scheduler()
+        self._scheduler.at(time.monotonic() + delay_s, deliver, payload)
+
+    def __call__(self, payload: bytes, deliver) -> None:
+        tick = header_tick(payload)
+        if self.trigger is not None:
+            self.trigger.check(tick)
+        if tick < 0 or not self.plan:
+            deliver(payload, 0)
+            return
+        with self._lock:
+            d = self.plan.decide(tick, len(payload), time.monotonic() - self._t0)
+            stage = self.plan.corrupt_stage(tick) if d.corrupt else None
+            delay_s = d.delay_ms / 1000.0
+            if d.lost is not None:
+                return
+            if stage is not None:
+                imp = stage.imp
+                payload = corrupt_payload(payload, stage.key, tick, imp.bits, imp.positions)
+            for _ in range(1 + d.copies):
+                self._send(delay_s, deliver, payload)
+
+
+def build_channel(config, stream: str, receiver: str):
+    """The channel of ``stream`` (``"master/pose"``) at ``receiver`` (``"slave"``), or
+    ``None`` when no impairment or process fault of ``config.impairments`` applies."""
+    from services.faults.process import ProcessFault, trigger_for
+
+    rate, clock = config.run.rate_hz, config.run.clock
+    entries = list(getattr(config, "impairments", None) or [])
+    streamed = [e for e in entries if not isinstance(e, ProcessFault)
+                and e.applies_to(stream, receiver)]
+    trigger = trigger_for(entries, stream, receiver, rate)
+    if not streamed and trigger is None:
+        return None
+    plan = StreamPlan(streamed, stream, rate, clock)
+    if clock == "realtime":
+        return _RealtimeChannel(plan, trigger)
+    return _SimChannel(plan, tombstones=stream.endswith("/pose"), trigger=trigger)

@@ -1,0 +1,182 @@
+"""Process faults: kill (SIGKILL), freeze (SIGSTOP, SIGCONT after a while), restart.
+
+A fault *starts* inside the faulted service, at an exact tick: its channel on the input
+that paces it (a controller's ``<side>/hw/joint_state``, a hardware service's
+``<side>/hw/torque_cmd``) sees the message of tick ``at`` arrive, waits ``GRACE_S`` for the
+loop to finish the previous tick, and signals its own process. So a controller killed "at
+tick T" has computed and published ticks < T; a hardware service has published the joint
+state of tick T and applied the commands of ticks < T. Only a process that was already
+running before ``at`` fires (a restarted one joins later and does not kill itself again).
+
+What needs someone outside — SIGCONT at the end of a freeze, starting a new process for a
+restart — is done by :func:`fault_control`, the ``control(procs, run)`` hook of
+:func:`services.orchestrator.run_cell`. It waits on process state and on ``run.progress``,
+which advances in telemetry batches of 100 ticks, polled every 10 ms: a restart lands
+0-~150 ticks after the tick asked for, a SIGCONT ``duration_s`` of wall time after the stop.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+from typing import Literal
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveInt,
+    model_validator,
+)
+
+from services.faults.timing import one_of, to_ticks
+
+__all__ = ["GRACE_S", "Freeze", "Kill", "ProcessFault", "Restart", "fault_control",
+           "trigger_for"]
+
+ServiceName = Literal["master-hw", "master", "slave", "slave-hw"]
+
+#: The input stream whose arrival of tick T starts a fault of each service.
+TRIGGER_STREAM = {
+    "master": "master/hw/joint_state",
+    "slave": "slave/hw/joint_state",
+    "master-hw": "master/hw/torque_cmd",
+    "slave-hw": "slave/hw/torque_cmd",
+}
+#: Whose progress counts ticks while a service is down: the other site's hardware.
+CLOCK_OF = {"master": "slave-hw", "master-hw": "slave-hw", "slave": "master-hw",
+            "slave-hw": "master-hw"}
+GRACE_S = 0.03
+POLL_S = 0.01
+
+
+class ProcessFault(BaseModel):
+    """A fault of ``service`` at ``at_tick`` (or ``at_s`` seconds of its loop time)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str | None = Field(default=None, min_length=1, max_length=64)
+    service: ServiceName
+    at_tick: NonNegativeInt | None = None
+    at_s: NonNegativeFloat | None = None
+
+    @model_validator(mode="after")
+    def _when(self):
+        one_of(self, "at_tick", "at_s", required=True)
+        return self
+
+    def at(self, rate_hz: float) -> int:
+        return to_ticks(self.at_tick, None if self.at_s is None else self.at_s * 1e3, rate_hz)
+
+    @property
+    def label(self) -> str:
+        return self.name or self.kind
+
+
+class Kill(ProcessFault):
+    kind: Literal["kill"] = "kill"
+
+
+class Freeze(ProcessFault):
+    """SIGSTOP at the tick, SIGCONT ``duration_s`` seconds of wall time later. Zenoh's
+    10 s lease does not notice a short freeze; only the application watchdog can."""
+
+    kind: Literal["freeze"] = "freeze"
+    duration_s: PositiveFloat
+
+
+class Restart(ProcessFault):
+    """SIGKILL at the tick, then a new process once the other site's hardware has run
+    ``down_ticks`` more ticks (up to the polling granularity, see the module docstring)."""
+
+    kind: Literal["restart"] = "restart"
+    down_ticks: PositiveInt = 500
+
+
+class _SelfSignal:
+    """Runs in the faulted service: signals its own process when tick ``at`` arrives."""
+
+    def __init__(self, faults: list[tuple[int, int]]) -> None:
+        self._pending = sorted(faults)  # (tick, signal)
+        self._first: int | None = None
+        self._lock = threading.Lock()
+
+    def check(self, tick: int) -> None:
+        if tick < 0:
+            return
+        with self._lock:
+            if self._first is None:
+                self._first = tick
+            due = [f for f in self._pending if f[0] <= tick and self._first < f[0]]
+            self._pending = [f for f in self._pending if f not in due]
+        for _, sig in due:
+            time.sleep(GRACE_S)  # the loop finishes the previous tick (it waits for this one)
+            os.kill(os.getpid(), sig)
+
+
+def trigger_for(entries, stream: str, receiver: str, rate_hz: float) -> _SelfSignal | None:
+    """The self-signal of ``receiver``'s process faults, on its pacing ``stream`` only."""
+    if TRIGGER_STREAM.get(receiver) != stream:
+        return None
+    faults = [(f.at(rate_hz), signal.SIGSTOP if f.kind == "freeze" else signal.SIGKILL)
+              for f in entries if isinstance(f, ProcessFault) and f.service == receiver]
+    return _SelfSignal(faults) if faults else None
+
+
+def _stopped(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] in ("T", "t")
+
+
+def _until(predicate, deadline: float) -> bool:
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(POLL_S)
+    return True
+
+
+def fault_control(faults, rate_hz: float, log: list[dict] | None = None,
+                  timeout_s: float = 600.0):
+    """The ``control(procs, run)`` hook that completes ``faults`` (see the module
+    docstring); what it did is appended to ``log`` (dicts with the progress seen)."""
+    log = [] if log is None else log
+
+    def one(fault, procs, run) -> None:
+        deadline = time.monotonic() + timeout_s
+        proc = procs[fault.service]
+        entry = {"fault": fault.label, "service": fault.service, "at_tick": fault.at(rate_hz)}
+        if fault.kind == "freeze":
+            if _until(lambda: _stopped(proc.pid) or proc.poll() is not None, deadline):
+                entry["stopped_progress"] = dict(run.progress)
+                time.sleep(fault.duration_s)  # the fault's duration, not a synchronisation
+                proc.send_signal(signal.SIGCONT)
+                entry["continued_progress"] = dict(run.progress)
+        elif _until(lambda: proc.poll() is not None, deadline):
+            entry["exit_code"] = proc.returncode
+            entry["died_progress"] = dict(run.progress)
+            if fault.kind == "restart":
+                clock, due = CLOCK_OF[fault.service], fault.at(rate_hz) + fault.down_ticks
+                if _until(lambda: run.progress.get(clock, -1) >= due, deadline):
+                    run.spawn(fault.service)
+                    entry["restarted_progress"] = dict(run.progress)
+        log.append(entry)
+
+    def control(procs, run) -> None:
+        threads = [threading.Thread(target=one, args=(f, procs, run), daemon=True)
+                   for f in faults]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+
+    return control
