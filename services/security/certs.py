@@ -168,8 +168,12 @@ def issue_identity(
     *,
     days: int = 365,
     hosts: Iterable[str] = (),
+    loopback: bool = True,
 ) -> IdentityPaths:
-    """Create ``DIR/<identity>/{cert,key}.pem``: CN = ``identity``, signed by the CA."""
+    """Create ``DIR/<identity>/{cert,key}.pem``: CN = ``identity``, signed by the CA.
+
+    The SAN lists ``hosts``, plus the loopback names unless ``loopback=False``.
+    """
     _validate_identity(identity)
     key = ec.generate_private_key(ec.SECP256R1())
     start, end = _validity(days)
@@ -196,7 +200,7 @@ def issue_identity(
             ),
             critical=False,
         )
-        .add_extension(_san([*LOOPBACK_NAMES, *hosts]), critical=False)
+        .add_extension(_san([*(LOOPBACK_NAMES if loopback else ()), *hosts]), critical=False)
         .add_extension(
             x509.AuthorityKeyIdentifier.from_issuer_public_key(ca_key.public_key()), False
         )
