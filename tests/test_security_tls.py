@@ -163,3 +163,12 @@ def test_write_dictionary_format_and_mode(tmp_path: Path) -> None:
     for bad in ({"a:b": "pw"}, {"": "pw"}, {"u": ""}, {"u": "p\nq"}):
         with pytest.raises(ValueError, match="credentials"):
             write_dictionary(tmp_path / "bad.txt", bad)
+
+
+def test_bench_smoke() -> None:
+    from services.security.bench import MODES, run
+
+    results = run(opens=2, pings=20)
+    assert set(results) == set(MODES)
+    for item in results.values():
+        assert item["open"]["p50_ms"] > 0 and item["rtt"]["p50_ms"] > 0
