@@ -21,6 +21,7 @@ from security_peer import SecurityPeer
 from transport_fixtures import EVENT_TIMEOUT_S, free_tcp_port, unique_prefix
 
 from services.security import (
+    DEFAULT_IDENTITIES,
     Grant,
     access_control_overrides,
     default_policy,
@@ -66,7 +67,7 @@ class PayloadLog:
 @pytest.fixture(scope="module")
 def certs(tmp_path_factory: pytest.TempPathFactory) -> Path:
     directory = tmp_path_factory.mktemp("certs")
-    init_certs(directory)
+    init_certs(directory, [*DEFAULT_IDENTITIES, "visitor"])  # visitor: in no ACL subject
     return directory
 
 
@@ -164,6 +165,7 @@ def _intruder_args(case: str, certs: Path, rogue: Path, cell: Cell) -> tuple[lis
     tcp = cell.endpoint.replace("tls/", "tcp/", 1)
     return {
         "other-identity": (["--certs", str(certs), "--identity", "recorder"], cell.endpoint),
+        "unlisted-identity": (["--certs", str(certs), "--identity", "visitor"], cell.endpoint),
         "rogue-ca": (["--certs", str(rogue), "--identity", "slave", "--ca", ca], cell.endpoint),
         "no-certificate": (["--ca", ca, "--no-cert", "--no-mtls"], cell.endpoint),
         "plain-tcp": ([], tcp),
@@ -174,6 +176,7 @@ def _intruder_args(case: str, certs: Path, rogue: Path, cell: Cell) -> tuple[lis
     ("case", "expected"),
     [
         ("other-identity", "READY"),  # TLS accepted (same CA), then the ACL drops its puts
+        ("unlisted-identity", "READY"),  # same CA, a CN no subject names: default deny
         ("rogue-ca", "REFUSED"),
         ("no-certificate", "REFUSED"),
         ("plain-tcp", "REFUSED"),
@@ -184,14 +187,20 @@ def test_intruder_cannot_command_the_slave(
 ) -> None:
     args, endpoint = _intruder_args(case, certs, rogue, cell)
     payload = f"INTRUDER-{case}"
-    intruder = cell.publisher(*args, "--put", payload, "--match-timeout", "5", connect=endpoint)
+    # An identity in no subject is told of no subscriber (egress declarations are denied too),
+    # so waiting for a match would only time out.
+    wait = "1" if case == "unlisted-identity" else "5"
+    intruder = cell.publisher(*args, "--put", payload, "--match-timeout", wait, connect=endpoint)
     try:
         line = intruder.expect("READY", "REFUSED", timeout=EVENT_TIMEOUT_S)
         assert line.split()[0] == expected, f"{line}; {intruder.diagnostics()}"
-        if expected == "READY":
+        if case == "other-identity":
             # Its client did see the subscribers, so its puts left the process: the router's
             # access control, not the intruder's own filtering, is what must drop them.
             assert line.count(":True") == len(INTRUDER_KEYS), line
+        if case == "unlisted-identity":
+            assert ":True" not in line, line
+        if expected == "READY":
             intruder.expect("SENT", timeout=EVENT_TIMEOUT_S)
         else:
             assert intruder.proc.wait(timeout=EVENT_TIMEOUT_S) == 3
