@@ -82,6 +82,34 @@ ClockOpt = Annotated[
 ]
 
 
+RecordOpt = Annotated[Path | None, typer.Option("--record", help="Write a Rerun .rrd here.")]
+ViewerOpt = Annotated[
+    str | None, typer.Option("--viewer", help="spawn (native viewer) or web (localhost).")
+]
+
+
+def _with_recording(cfg, record: Path | None, viewer: str | None, default_dir: bool):
+    """Recorder sinks from the flags; ``teleop demo`` records into runs/<time>/ by default."""
+    import time
+    import uuid
+
+    if viewer not in (None, "spawn", "web"):
+        typer.echo(f"error: --viewer: expected spawn or web, got {viewer!r}", err=True)
+        raise typer.Exit(2)
+    run_dir = None
+    if record is None and default_dir:
+        run_dir = Path("runs") / time.strftime("%Y%m%d-%H%M%S")
+        record = run_dir / "recording.rrd"
+    sinks = cfg.recorder.sinks.model_copy(update={
+        "rrd_path": None if record is None else str(record),
+        "spawn": viewer == "spawn", "web": viewer == "web",
+    })
+    recorder = cfg.recorder.model_copy(update={
+        "sinks": sinks, "recording_id": cfg.recorder.recording_id or uuid.uuid4().hex,
+    })
+    return cfg.model_copy(update={"recorder": recorder}), run_dir
+
+
 def _networked(cfg, summary_json: Path | None, echo_logs: bool) -> None:
     from rich.progress import Progress
 
@@ -103,6 +131,7 @@ def _networked(cfg, summary_json: Path | None, echo_logs: bool) -> None:
     print_summary(summary)
     typer.echo(f"{run.records.n} ticks in {run.wall_s:.1f} s wall; exit codes {run.exit_codes}")
     if summary_json is not None:
+        Path(summary_json).parent.mkdir(parents=True, exist_ok=True)
         write_summary(summary, summary_json)
     problems = [] if run.ok else [f"processes: {run.exit_codes}, complete: {run.complete}"]
     problems += check_thresholds(summary)
@@ -122,6 +151,9 @@ def demo(
     scenario: ScenarioOpt = None,
     summary_json: SummaryOpt = None,
     logs: Annotated[bool, typer.Option("--logs", help="Stream the services' logs.")] = False,
+    record: RecordOpt = None,
+    viewer: ViewerOpt = None,
+    no_record: Annotated[bool, typer.Option("--no-record", help="Do not record.")] = False,
 ) -> None:
     """The main job: four processes over Zenoh run the demo scenario and print its summary.
 
@@ -129,7 +161,13 @@ def demo(
     fails or a metric is outside its bound.
     """
     cfg = _load(config, **{"run.clock": clock, "run.scenario": scenario})
+    cfg, run_dir = _with_recording(cfg, record, viewer, default_dir=not no_record)
+    if run_dir is not None and summary_json is None:
+        summary_json = run_dir / "summary.json"
     _networked(cfg, summary_json, logs)
+    if cfg.recorder.sinks.rrd_path:
+        typer.echo(f"recording: {cfg.recorder.sinks.rrd_path} "
+                   f"(teleop replay / teleop report {cfg.recorder.sinks.rrd_path})")
 
 
 @app.command()
@@ -138,12 +176,15 @@ def up(
     clock: ClockOpt = None,
     scenario: ScenarioOpt = None,
     summary_json: SummaryOpt = None,
+    record: RecordOpt = None,
+    viewer: ViewerOpt = None,
 ) -> None:
     """Start the four services as separate OS processes on loopback and stream their logs.
 
     No router; all are stopped on Ctrl-C or when one dies.
     """
     cfg = _load(config, **{"run.clock": clock, "run.scenario": scenario})
+    cfg, _ = _with_recording(cfg, record, viewer, default_dir=False)
     _networked(cfg, summary_json, echo_logs=True)
 
 
@@ -159,6 +200,14 @@ def run_one(
     cfg = _load(config, **{"run.clock": clock})
     raise typer.Exit(run_service(name, cfg))
 
+
+def _mount_extensions() -> None:
+    from dashboards.cli import register
+
+    register(app)
+
+
+_mount_extensions()
 
 config_app = typer.Typer(help="Configuration.", no_args_is_help=True)
 app.add_typer(config_app, name="config")

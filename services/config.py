@@ -18,6 +18,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, PositiveInt, ValidationError
 
 from services.faults import Impairment
+from services.recorder.sink_config import SinkConfig
 from services.transport import ZenohConfig
 from sim_hw.master_site import MasterSiteConfig
 from sim_hw.slave_site import SlaveSiteConfig
@@ -25,7 +26,7 @@ from teleop_core.control.config import ControlConfig
 from teleop_core.mapping import MappingConfig
 from teleop_core.safety.state_machine import SafetyConfig
 
-__all__ = ["CellConfig", "ConfigError", "RunConfig", "load_config"]
+__all__ = ["CellConfig", "ConfigError", "RecorderConfig", "RunConfig", "load_config"]
 
 ENV_PREFIX = "TELEOP__"
 
@@ -56,6 +57,16 @@ class RunConfig(BaseModel):
     realtime_priority: int | None = Field(default=None, ge=1, le=99)
 
 
+class RecorderConfig(BaseModel):
+    """The recorder service: Rerun sinks and the recording id shared by a run's processes."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    sinks: SinkConfig = Field(default_factory=SinkConfig)
+    recording_id: str | None = None
+    batch_ticks: PositiveInt = 500
+
+
 class CellConfig(BaseModel):
     """Everything one cell's services are configured by."""
 
@@ -69,6 +80,7 @@ class CellConfig(BaseModel):
     master_site: MasterSiteConfig = Field(default_factory=MasterSiteConfig)
     slave_site: SlaveSiteConfig = Field(default_factory=SlaveSiteConfig)
     transport: ZenohConfig = Field(default_factory=ZenohConfig)
+    recorder: RecorderConfig = Field(default_factory=RecorderConfig)
     impairments: list[Impairment] = []
 
 

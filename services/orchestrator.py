@@ -129,6 +129,8 @@ def run_cell(
         path = Path(tmp) / "cell.json"
         path.write_text(json.dumps(_service_config(config, hub)))
         try:
+            if config.recorder.sinks.any and "recorder" not in services:
+                services = ("recorder", *services)
             for name in services:
                 procs[name] = _spawn(name, path, logs, echo)
             run = CellRun(assembler.records, assembler.finals, {}, False, 0.0, logs,

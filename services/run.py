@@ -12,7 +12,7 @@ import os
 import sys
 
 from services.config import ConfigError, load_config
-from services.procs import SERVICES
+from services.procs import EXTRA_SERVICES, SERVICES
 
 __all__ = ["main", "run_service"]
 
@@ -27,12 +27,16 @@ def run_service(name: str, config) -> int:
         from services.procs.control import main as control_main
 
         return control_main(config, name)
-    raise ValueError(f"service: unknown {name!r}; known: {SERVICES}")
+    if name == "recorder":
+        from services.procs.recorder import main as recorder_main
+
+        return recorder_main(config, name)
+    raise ValueError(f"service: unknown {name!r}; known: {SERVICES + EXTRA_SERVICES}")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m services.run")
-    parser.add_argument("name", choices=SERVICES)
+    parser.add_argument("name", choices=SERVICES + EXTRA_SERVICES)
     parser.add_argument("--config", default=None)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format=f"%(levelname)s {args.name}: %(message)s")

@@ -22,6 +22,7 @@ from services.records import Records, Transition
 from sim_hw.scenarios import PHASES
 
 __all__ = [
+    "LOOP_FIELD",
     "SERVICE_FIELDS",
     "RecordAssembler",
     "TelemetryBatch",
@@ -41,6 +42,11 @@ SERVICE_FIELDS: dict[str, tuple[str, ...]] = {
     "slave": ("tau_s", "x_s", "eps_s", "e_s", "state_s", "gain_s", "age_s"),
     "slave-hw": ("q_s", "qd_s", "wrench_s"),
 }
+
+
+#: Per-tick loop timing ``[period_ns, compute_ns]`` that every service adds to its rows;
+#: kept beside the records (it differs run to run), logged by the recorder.
+LOOP_FIELD = "loop_ns"
 
 
 @dataclass
@@ -88,7 +94,7 @@ def decode_batch(buf: bytes) -> TelemetryBatch:
         raise ValueError("telemetry: unknown service or bad counts")
     arrays, offset = {}, 8 + hlen
     for name, dtype, shape in specs:
-        if name not in allowed or dtype not in _DTYPES or len(shape) > 1:
+        if (name not in allowed and name != LOOP_FIELD) or dtype not in _DTYPES or len(shape) > 1:
             raise ValueError(f"telemetry: unexpected field {name!r} {dtype}")
         size = n * int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize
         if offset + size > len(buf):
@@ -115,7 +121,9 @@ class TelemetryWriter:
         self.service = service
         self._put = put
         self.batch_ticks = batch_ticks
-        self._rows: dict[str, list] = {name: [] for name in SERVICE_FIELDS[service]}
+        self._rows: dict[str, list] = {
+            name: [] for name in (*SERVICE_FIELDS[service], LOOP_FIELD)
+        }
         self._start = 0
         self._events: list[dict] = []
 
@@ -145,6 +153,7 @@ class RecordAssembler:
         self.records = Records(n, dof_m, dof_s)
         self._phase = np.zeros(n, dtype=np.int64)
         self.filled = {name: np.zeros(n, dtype=bool) for name in SERVICE_FIELDS}
+        self.loop_ns = {name: np.zeros((n, 2), dtype=np.int64) for name in SERVICE_FIELDS}
         self.finals: dict[str, dict] = {}
         self.rejected = 0
 
@@ -153,7 +162,12 @@ class RecordAssembler:
         rows = slice(batch.start_tick, stop)
         count = stop - batch.start_tick
         for name, arr in batch.arrays.items():
-            target = self._phase if name == "phase_code" else self.records.arrays[name]
+            if name == LOOP_FIELD:
+                target = self.loop_ns[batch.service]
+            elif name == "phase_code":
+                target = self._phase
+            else:
+                target = self.records.arrays[name]
             target[rows] = arr[:count]
         if count > 0:
             self.filled[batch.service][rows] = True
@@ -162,6 +176,10 @@ class RecordAssembler:
             self.records.transitions.append(Transition(int(ev["tick"]), ev["side"], ev["change"]))
         if batch.final is not None:
             self.finals[batch.service] = batch.final
+
+    def phase_labels(self, start: int, stop: int) -> np.ndarray:
+        """Phase names of ticks ``start..stop`` (filled by master-hw)."""
+        return np.array(PHASES, dtype=object)[self._phase[start:stop]]
 
     def complete(self) -> bool:
         return all(f.all() for f in self.filled.values())

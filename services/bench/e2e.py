@@ -139,13 +139,15 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
     res = measure(1000 if quick else 5000)
     raw_p50 = _raw_paced_p50_us(quick, context)
     rows = res["rows"]
-    stamp, rx, take, step, put = (rows[:, i] for i in range(1, 6))
+    stamp, rx, take, step, put, encoded = (rows[:, i] for i in (1, 2, 3, 4, 5, 7))
     stages = {
         "one_way": put - stamp,
         "send_transit_decode": rx - stamp,
         "wakeup": take - rx,
         "node_step": step - take,
         "encode_put": put - step,
+        "torque_build_encode": encoded - step,
+        "torque_put": put - encoded,
         "round_trip": res["round_trip_ns"],
     }
     figures: dict[str, float | int | bool] = {

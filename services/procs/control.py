@@ -18,6 +18,7 @@ import logging
 import time
 
 from services.nodes import build
+from services.procs import required_services
 from services.procs.runtime import ServiceRuntime
 from services.procs.timing import LoopStats
 from services.wire import pose_msg, sample_of, torque_msg
@@ -138,7 +139,7 @@ def main(config, name: str) -> int:
     torque_pub = rt.publisher(rt.side, "hw/torque_cmd")
     pose_pub = rt.publisher(rt.side, "pose")
     stats = LoopStats(None if lockstep else period_ns)
-    rt.wait_for(("master-hw", "master", "slave", "slave-hw"), config.run.startup_timeout_s)
+    rt.wait_for(required_services(config), config.run.startup_timeout_s)
     for pub in (torque_pub, pose_pub):
         pub.wait_matched(config.run.startup_timeout_s)
     tick = 0
@@ -178,23 +179,23 @@ def main(config, name: str) -> int:
             torque_pub.put(make_torque())
             pose_pub.put(make_pose())
             resender.sent((torque_pub, make_torque), (pose_pub, make_pose))
-            _report(rt, master, tick, out, None if used is None else used.tick)
             stats.end()
+            _report(rt, master, tick, out, None if used is None else used.tick, stats.last())
             tick += 1
     finally:
         rt.close({"loop": stats.summary(), "rejected": rt.counters.snapshot()})
     return 0
 
 
-def _report(rt: ServiceRuntime, master: bool, tick: int, out, used_tick) -> None:
+def _report(rt: ServiceRuntime, master: bool, tick: int, out, used_tick, loop_ns) -> None:
     d, own = out.decision, out.pose_out.pose
     if d.transition:
         rt.telemetry.event(tick, rt.side, d.transition)
     age = -1 if used_tick is None else tick - used_tick
     if master:
         rt.telemetry.add(tick, tau_m=out.tau, x_m=own.position_m, eps_m=own.eps,
-                         state_m=int(d.state), gain_m=d.gain_scale, age_m=age)
+                         state_m=int(d.state), gain_m=d.gain_scale, age_m=age, loop_ns=loop_ns)
         return
     e = out.control.error.e if out.control.error is not None else [0.0] * 6
     rt.telemetry.add(tick, tau_s=out.tau, x_s=own.position_m, eps_s=own.eps, e_s=e,
-                     state_s=int(d.state), gain_s=d.gain_scale, age_s=age)
+                     state_s=int(d.state), gain_s=d.gain_scale, age_s=age, loop_ns=loop_ns)

@@ -23,6 +23,7 @@ import time
 import numpy as np
 
 from services.nodes import build
+from services.procs import required_services
 from services.procs.runtime import ServiceRuntime
 from services.procs.timing import LoopStats, Pacer, try_realtime_priority
 from services.telemetry import phase_code
@@ -45,14 +46,15 @@ class _Arm:
         period = self.node.arm.control_period_s
         self.n = cfg.run.max_ticks or scenario.ticks(period)
 
-    def row(self, rt: ServiceRuntime, tick: int, state) -> None:
+    def row(self, rt: ServiceRuntime, tick: int, state, loop_ns) -> None:
         if self.master:
             node = self.node
             rt.telemetry.add(tick, q_m=state.q, qd_m=state.qd, hand_wrench_m=node.arm.hand_wrench,
                              target_m=node.target_m, grip=node.grip,
-                             phase_code=phase_code(node.phase))
+                             phase_code=phase_code(node.phase), loop_ns=loop_ns)
         else:
-            rt.telemetry.add(tick, q_s=state.q, qd_s=state.qd, wrench_s=state.wrench)
+            rt.telemetry.add(tick, q_s=state.q, qd_s=state.qd, wrench_s=state.wrench,
+                             loop_ns=loop_ns)
 
     def safe(self, state) -> np.ndarray:
         """The torque this arm applies without a (fresh) command."""
@@ -131,7 +133,7 @@ def main(config, name: str) -> int:
     period_ns = round(1e9 / config.run.rate_hz)
     stats = LoopStats(None if lockstep else period_ns)
     rt.wait_for([controller], config.run.startup_timeout_s)
-    rt.wait_for(("master-hw", "master", "slave", "slave-hw"), config.run.startup_timeout_s)
+    rt.wait_for(required_services(config), config.run.startup_timeout_s)
     joint_pub.wait_matched(config.run.startup_timeout_s)
     pacer = None
     if not lockstep:
@@ -161,8 +163,8 @@ def main(config, name: str) -> int:
                 fresh = tick - last_cmd_tick <= config.run.hw_watchdog_ticks
                 msg = latest if fresh else None
             arm.node.apply(_command(msg, arm, state))
-            arm.row(rt, tick, state)
             stats.end()
+            arm.row(rt, tick, state, stats.last())
     finally:
         final = {"loop": stats.summary(), "rejected": rt.counters.snapshot()}
         rt.close(final)

@@ -13,7 +13,7 @@ import signal
 import threading
 import time
 
-from services.procs import SERVICES, SIDE_OF
+from services.procs import EXTRA_SERVICES, SERVICES, SIDE_OF
 from services.procs.channels import channel_for
 from services.telemetry import TelemetryWriter
 from services.transport import FifoMailbox, LatestMailbox, Transport
@@ -61,8 +61,8 @@ class ServiceRuntime:
     """The environment of one service process (see the module docstring)."""
 
     def __init__(self, config, name: str) -> None:
-        if name not in SERVICES:
-            raise ValueError(f"service: unknown {name!r}; known: {SERVICES}")
+        if name not in SERVICES + EXTRA_SERVICES:
+            raise ValueError(f"service: unknown {name!r}; known: {SERVICES + EXTRA_SERVICES}")
         self.config = config
         self.name = name
         self.side = SIDE_OF[name]
@@ -72,9 +72,10 @@ class ServiceRuntime:
         self._token = self.transport.declare_presence(self.side, name)
         self.presence = self.transport.watch_presence()
         self.sender_id = f"{config.cell}/{name}"
-        self.telemetry = TelemetryWriter(
-            name, self.transport.publisher(self.transport.key(self.side, f"telemetry/{name}")).put
-        )
+        self.telemetry = None
+        if name in SERVICES:
+            key = self.transport.key(self.side, f"telemetry/{name}")
+            self.telemetry = TelemetryWriter(name, self.transport.publisher(key).put)
 
     def install_signal_handlers(self) -> None:
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -101,7 +102,8 @@ class ServiceRuntime:
 
     def close(self, final: dict | None = None) -> None:
         try:
-            self.telemetry.flush(final)
+            if self.telemetry is not None:
+                self.telemetry.flush(final)
         finally:
             self._token.undeclare()
             self.transport.close()

@@ -69,6 +69,11 @@ class LoopStats:
     def end(self) -> None:
         self.computes.append(time.monotonic_ns() - self._start)
 
+    def last(self) -> tuple[int, int]:
+        """(period, compute) of the tick just ended, ns (period 0 on the first tick)."""
+        period = self.periods[-1] if self.periods else 0
+        return period, self.computes[-1]
+
     def summary(self) -> dict:
         c = np.asarray(self.computes, dtype=float) / 1e3
         p = np.asarray(self.periods, dtype=float) / 1e3

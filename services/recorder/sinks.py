@@ -22,41 +22,13 @@ import threading
 import time
 from collections import deque
 from pathlib import Path
-from urllib.parse import quote
 
 import rerun as rr
-from pydantic import BaseModel, ConfigDict, Field
+
+from services.recorder.sink_config import SinkConfig
 
 __all__ = ["SinkConfig", "SinkProcesses", "open_sinks", "rerun_executable", "spawn_viewer",
            "web_command"]
-
-
-class SinkConfig(BaseModel):
-    """Sinks of one recorder (ports are TCP ports on ``bind``, loopback by default)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    spawn: bool = False
-    web: bool = False
-    rrd_path: str | None = None
-    bind: str = "127.0.0.1"
-    viewer_port: int = Field(9876, ge=1, le=65535)
-    web_port: int = Field(9090, ge=1, le=65535)
-    web_grpc_port: int = Field(9877, ge=1, le=65535)
-    memory_limit: str = "25%"
-
-    @property
-    def web_url(self) -> str:
-        """The page to open in a browser (the viewer connects to the gRPC proxy itself)."""
-        return f"http://{self.bind}:{self.web_port}/?url={quote(self.web_grpc_url, safe='')}"
-
-    @property
-    def web_grpc_url(self) -> str:
-        return f"rerun+http://{self.bind}:{self.web_grpc_port}/proxy"
-
-    @property
-    def any(self) -> bool:
-        return self.spawn or self.web or self.rrd_path is not None
 
 
 def rerun_executable() -> str:
