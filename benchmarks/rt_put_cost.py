@@ -12,7 +12,10 @@ It reports the time ``put`` takes in the caller (median, p99) and the CPU cores 
 seconds per wall second, per thread, from ``/proc``) of both processes. Then a burst of
 back-to-back puts, for the per-call cost without pacing.
 
-    /work/venv/bin/python benchmarks/rt_put_cost.py [--seconds 3] [--json]
+``--unix`` links the two processes over a Unix socket (``unixsock-stream``) instead of TCP
+on loopback.
+
+    /work/venv/bin/python benchmarks/rt_put_cost.py [--seconds 3] [--unix] [--json]
 """
 
 from __future__ import annotations
@@ -85,8 +88,11 @@ def _burst(pub, n: int = 20000) -> float:
     return (time.perf_counter_ns() - t0) / 1e3 / n
 
 
-def measure(seconds: float) -> list[dict]:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+def measure(seconds: float, unix: bool = False) -> list[dict]:
+    if unix:
+        endpoint = f"unixsock-stream//tmp/rt_put_{uuid.uuid4().hex[:8]}.sock"
+    else:
+        endpoint = f"tcp/127.0.0.1:{free_port()}"
     session = open_session([endpoint], [])
     child = subprocess.Popen([sys.executable, __file__, "--child", endpoint],
                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
@@ -128,17 +134,19 @@ def measure(seconds: float) -> list[dict]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=3.0)
+    parser.add_argument("--unix", action="store_true", help="Unix socket instead of TCP")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     if args.child:
         _child(args.child)
         return
-    rows = measure(args.seconds)
+    rows = measure(args.seconds, args.unix)
     if args.json:
         print(json.dumps(rows, indent=2))
         return
-    print("200 B at 1 kHz, priority REAL_TIME, DROP; put time in the caller (µs) and CPU "
+    link = "Unix socket" if args.unix else "TCP loopback"
+    print(f"{link}, 200 B at 1 kHz, priority REAL_TIME, DROP; put time in the caller (µs) and CPU "
           "cores of each process (per thread):")
     for r in rows:
         print(f"subscriber={'yes' if r['subscriber'] else 'no ':3s} express={r['express']!s:5s} "
