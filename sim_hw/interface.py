@@ -112,7 +112,7 @@ class ArmHardware(ABC):
         tau = np.where(self.actuated, tau, 0.0)
         limit = self.effort_limit_nm
         clipped = np.clip(tau, -limit, limit)
-        if np.any(clipped != tau):
+        if (clipped != tau).any():
             self._clipped_ticks += 1
         self._tau_cmd = clipped
 

@@ -23,7 +23,7 @@ def as_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
         raise ValueError(f"{name}: not a numeric array ({exc})") from None
     if arr.shape != shape:
         raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name}: contains non-finite values")
     return arr
 

@@ -41,7 +41,7 @@ def _per_joint(name: str, value, n: int | None = None) -> tuple[float, ...]:
         raise ValueError(f"{name}: expected a non-empty 1-D per-joint array, got shape {arr.shape}")
     if n is not None and arr.size != n:
         raise ValueError(f"{name}: expected {n} joints, got {arr.size}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name}: contains non-finite values")
     if np.any(arr < 0.0):
         raise ValueError(f"{name}: must be non-negative, got {arr.tolist()}")
@@ -56,7 +56,7 @@ def _joint_array(name: str, value, n: int) -> np.ndarray:
         raise ValueError(f"{name}: not a numeric array ({exc})") from None
     if arr.ndim == 0 or arr.shape[-1] != n:
         raise ValueError(f"{name}: expected shape ({n},) or (..., {n}), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name}: contains non-finite values")
     return arr
 
