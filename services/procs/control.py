@@ -38,17 +38,27 @@ class _PeerBuffer:
     waits again as soon as the peer's poses catch up.
     """
 
-    def __init__(self, inbox) -> None:
+    def __init__(self, inbox, counters=None, max_age_ticks: int | None = None) -> None:
         self.inbox = inbox
         self._pending: list = []
         self.latest = None  # (rx_ns, msg)
         self.newest_tick = -1
         self.lagging = False
+        self.counters = counters
+        self.max_age_ticks = max_age_ticks
+        self.now_tick = 0
 
     def pull(self) -> None:
+        """Take what arrived; in lockstep a pose already older than the watchdog's limit
+        when it arrives is dropped and counted as ``stale`` (it could only mislead)."""
         for item in self.inbox.box.drain():
+            tick = item[1].tick
+            if self.max_age_ticks is not None and self.now_tick - tick > self.max_age_ticks:
+                if self.counters is not None:
+                    self.counters.add("stale")
+                continue
             self._pending.append(item)
-            self.newest_tick = max(self.newest_tick, item[1].tick)
+            self.newest_tick = max(self.newest_tick, tick)
             self.lagging = False
 
     def at(self, tick: int):
@@ -135,7 +145,10 @@ def main(config, name: str) -> int:
     d = config.run.delay_ticks
     period_ns = round(1e9 / config.run.rate_hz)
     joint_inbox = rt.inbox(rt.side, "hw/joint_state", JointState, fifo=lockstep, sender=hw_name)
-    peers = _PeerBuffer(rt.inbox(peer_name, "pose", PeerPose, fifo=True, sender=peer_name))
+    peers = _PeerBuffer(
+        rt.inbox(peer_name, "pose", PeerPose, fifo=True, sender=peer_name), rt.counters,
+        config.safety.stale_ticks + d if lockstep else None,
+    )
     torque_pub = rt.publisher(rt.side, "hw/torque_cmd")
     pose_pub = rt.publisher(rt.side, "pose")
     stats = LoopStats(None if lockstep else period_ns)
@@ -151,6 +164,7 @@ def main(config, name: str) -> int:
                 break
             stats.begin()
             tick = js.tick
+            peers.now_tick = tick
             if lockstep:
                 _wait_peer(rt, peers, tick - d, peer_name, resender)
                 item = peers.at(tick - d)
