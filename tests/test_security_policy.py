@@ -118,7 +118,9 @@ def test_default_policy_matches_the_cell_roles() -> None:
     assert p.allows("master-hw", "subscribe", "master/hw/torque_cmd")
     assert not p.allows("master-hw", "publish", "master/hw/torque_cmd")
     assert p.allows("slave-hw", "subscribe", "slave/hw/torque_cmd")
+    assert p.allows("slave-hw", "subscribe", "master/hw/joint_state")  # lockstep clock
     assert not p.allows("slave-hw", "subscribe", "master/hw/torque_cmd")
+    assert not p.allows("slave-hw", "liveliness", "slave/presence/slave")
     assert p.allows("recorder", "subscribe", "**")
     assert not any(p.allows("recorder", "publish", k) for k in ["slave/pose", "system/status"])
     assert p.allows("recorder", "liveliness", "system/presence/recorder")
@@ -126,6 +128,20 @@ def test_default_policy_matches_the_cell_roles() -> None:
     assert p.allows("master", "liveliness", "master/presence/control")
     assert not p.allows("master", "liveliness", "slave/presence/control")
     assert all(p.allows("router", a, "**") for a in ("publish", "subscribe", "liveliness"))
+
+
+def test_default_policy_covers_the_keys_of_the_service_processes() -> None:
+    """The naming of services/procs: presence <side>/presence/<name>, telemetry
+    <side>/telemetry/<name>, the recorder reading */telemetry/*."""
+    from services.procs import EXTRA_SERVICES, SERVICES, SIDE_OF
+
+    p = default_policy()
+    for name in SERVICES + EXTRA_SERVICES:
+        side = SIDE_OF[name]
+        assert p.allows(name, "liveliness", f"{side}/presence/{name}"), name
+        if name in SERVICES:
+            assert p.allows(name, "publish", f"{side}/telemetry/{name}"), name
+    assert p.allows("recorder", "subscribe", "*/telemetry/*")
 
 
 def test_default_policy_subjects_follow_the_auth_mode() -> None:
@@ -164,11 +180,14 @@ def test_section_rules_of_a_publisher_and_a_subscriber() -> None:
     section = access_control_section(default_policy(), prefix="p", cells=["c"])
     rules = _rules_for(section, "slave-hw")
     flows = {(m, r["flows"][0]): set(r["key_exprs"]) for r in rules for m in r["messages"]}
-    assert flows[("put", "ingress")] == {"p/c/slave/hw/joint_state"}
-    assert flows[("declare_subscriber", "ingress")] == {"p/c/slave/hw/torque_cmd", "p/c/system/**"}
-    assert flows[("put", "egress")] == {"p/c/slave/hw/torque_cmd", "p/c/system/**"}
+    assert flows[("put", "ingress")] == {
+        "p/c/slave/hw/joint_state", "p/c/slave/telemetry/slave-hw"
+    }
+    reads = {"p/c/slave/hw/torque_cmd", "p/c/master/hw/joint_state", "p/c/system/**"}
+    assert flows[("declare_subscriber", "ingress")] == reads
+    assert flows[("put", "egress")] == reads
     assert flows[("declare_subscriber", "egress")] == {"p/c/**"}
-    assert flows[("liveliness_token", "ingress")] == {"p/c/slave/presence/**"}
+    assert flows[("liveliness_token", "ingress")] == {"p/c/slave/presence/slave-hw"}
     assert flows[("declare_liveliness_subscriber", "ingress")] == {"p/c/*/presence/**"}
 
 

@@ -2,13 +2,14 @@
 
 Keys are relative to ``<prefix>/<cell>/``. Each control side publishes its own pose, torque
 command, status and telemetry and subscribes to the peer's pose, its own hardware's joint
-state and the system side; each hardware process publishes its joint state and subscribes to
-its own torque command (and the system side, for clock and stop requests); the recorder only
-reads; the router may do anything (it is the trusted hub, and another router is the only
-remote that would present its certificate).
+state and the system side; each hardware process publishes its joint state and its own
+telemetry (``<side>/telemetry/<side>-hw``) and subscribes to its own torque command, the
+other site's joint state (the lockstep clock of services/procs/hw.py; read only) and the
+system side; the recorder only reads; the router may do anything (it is the trusted hub, and
+another router is the only remote that would present its certificate).
 
-Presence keys follow ``Transport.declare_presence(side, service)``:
-``<side>/presence/<service>``. The recorder announces itself as ``system/presence/recorder``.
+Presence keys follow ``ServiceRuntime``: ``<side>/presence/<service>`` with the side of
+``services.procs.SIDE_OF`` (the recorder is ``system/presence/recorder``).
 """
 
 from __future__ import annotations
@@ -38,12 +39,14 @@ def _control(side: str, peer: str) -> Grant:
     )
 
 
-def _hardware(side: str) -> Grant:
+def _hardware(side: str, other: str) -> Grant:
+    name = f"{side}-hw"
     return Grant(
-        subject=f"{side}-hw",
-        publish=[f"{side}/hw/joint_state"],
-        subscribe=[f"{side}/hw/torque_cmd", "system/**"],
-        liveliness=[f"{side}/presence/**"],
+        subject=name,
+        publish=[f"{side}/hw/joint_state", f"{side}/telemetry/{name}"],
+        # the other site's joint states are the lockstep clock (services/procs/hw.py)
+        subscribe=[f"{side}/hw/torque_cmd", f"{other}/hw/joint_state", "system/**"],
+        liveliness=[f"{side}/presence/{name}"],
     )
 
 
@@ -51,8 +54,8 @@ def _hardware(side: str) -> Grant:
 DEFAULT_GRANTS: tuple[Grant, ...] = (
     _control("master", "slave"),
     _control("slave", "master"),
-    _hardware("master"),
-    _hardware("slave"),
+    _hardware("master", "slave"),
+    _hardware("slave", "master"),
     Grant(subject="recorder", subscribe=["**"], liveliness=["system/presence/recorder"]),
     Grant(subject="router", publish=["**"], subscribe=["**"], liveliness=["**"]),
 )
