@@ -1,0 +1,73 @@
+"""Assertions on the run as a whole: rejection counters, record completeness, exit codes."""
+
+from __future__ import annotations
+
+import signal
+from typing import Literal
+
+from pydantic import Field, NonNegativeInt
+
+from services.faults import expected_injections
+from services.faults.counts import DECODE_REASONS
+from services.scenario.assert_base import AssertionResult, Base
+
+__all__ = ["ProcessesOk", "RecordsComplete", "RejectionsMatch"]
+
+
+class RejectionsMatch(Base):
+    """The receiver's rejection counters equal what the channel injected on ``stream``.
+
+    ``what = "duplicate"``: the ``duplicate`` counter against the injected extra copies;
+    ``"corrupt"``: the decoder's counters (undecodable, wrong_version, wrong_type,
+    non_finite, out_of_range) against the corrupted messages. The injections are recomputed
+    from the same pure decision functions over the ticks sent; the bound is the range
+    between counting all of them and leaving out the last ``margin_ticks`` (whose messages
+    may arrive after the receiver's final report). The counters are per service, so other
+    streams of the receiver must be clean.
+    """
+
+    kind: Literal["rejections_match"] = "rejections_match"
+    receiver: Literal["master-hw", "master", "slave", "slave-hw"]
+    stream: str = Field(pattern=r"^(master|slave|operator|system)(/[A-Za-z0-9_\-]+)+$")
+    what: Literal["duplicate", "corrupt"]
+    margin_ticks: NonNegativeInt = 3
+
+    def title(self) -> str:
+        return self.name or f"{self.what} rejections at {self.receiver}"
+
+    def evaluate(self, ctx) -> AssertionResult:
+        imps, n, rate = ctx.config.impairments, ctx.n, ctx.rate_hz
+        hi = expected_injections(imps, self.stream, self.receiver, rate, range(n))[self.what]
+        lo = expected_injections(imps, self.stream, self.receiver, rate,
+                                 range(max(n - self.margin_ticks, 0)))[self.what]
+        counts = ctx.run.finals.get(self.receiver, {}).get("rejected", {})
+        if self.what == "duplicate":
+            measured = counts.get("duplicate")
+        else:
+            measured = sum(counts.get(r, 0) for r in DECODE_REASONS) if counts else None
+        ok = measured is not None and lo <= measured <= hi
+        return self.result(ok, measured, [lo, hi])
+
+
+class RecordsComplete(Base):
+    """Every service reported every tick of the run."""
+
+    kind: Literal["records_complete"] = "records_complete"
+
+    def evaluate(self, ctx) -> AssertionResult:
+        return self.result(bool(ctx.run.complete), bool(ctx.run.complete), True)
+
+
+class ProcessesOk(Base):
+    """Every service exited 0, except one killed by the timeline (−SIGKILL) and not
+    restarted."""
+
+    kind: Literal["processes_ok"] = "processes_ok"
+
+    def evaluate(self, ctx) -> AssertionResult:
+        expected = dict.fromkeys(ctx.run.exit_codes, 0)
+        for fault in ctx.scenario.process_faults:
+            if fault.kind == "kill":
+                expected[fault.service] = -signal.SIGKILL
+        value = dict(ctx.run.exit_codes)
+        return self.result(value == expected, value, expected)

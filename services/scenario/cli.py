@@ -1,0 +1,95 @@
+"""``teleop scenario run FILE|NAME [--json PATH]`` and ``teleop scenario list [--json]``.
+
+Mounted by ``services.cli``: ``app.add_typer(scenario_app, name="scenario")``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+__all__ = ["scenario_app"]
+
+scenario_app = typer.Typer(help="Scripted fault and latency injection scenarios.",
+                           no_args_is_help=True)
+
+_MARK = {"PASS": "PASS ", "FAIL": "FAIL ", "XFAIL": "XFAIL", "XPASS": "XPASS"}
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {_fmt(v)}" for k, v in value.items()) + "}"
+    return str(value)
+
+
+@scenario_app.command("run")
+def run_cmd(
+    scenario: Annotated[str, typer.Argument(help="A scenario file or a library name.")],
+    json_path: Annotated[Path | None, typer.Option("--json", help="Write the result here.")]
+    = None,
+    logs: Annotated[bool, typer.Option("--logs", help="Stream the services' logs.")] = False,
+) -> None:
+    """Run a scenario with real processes and check its assertions (exit 1 on a failure)."""
+    from services.scenario.model import ScenarioError, load_scenario
+    from services.scenario.runner import run_scenario, write_result
+
+    try:
+        sc = load_scenario(scenario)
+    except ScenarioError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    typer.echo(f"scenario {sc.name}: {sc.description}")
+    result = run_scenario(sc, echo=typer.echo if logs else None)
+    for a in result.assertions:
+        line = f"{_MARK[a.verdict]} {a.name}: {_fmt(a.value)} (bound {_fmt(a.bound)})"
+        if a.known_failure:
+            line += f"  [known failure: {a.known_failure}]"
+        typer.echo(line)
+    run = result.run
+    typer.echo(f"{run.records.n} ticks in {run.wall_s:.1f} s wall; exit codes {run.exit_codes}")
+    if json_path is not None:
+        write_result(result, json_path)
+    # Recording (Rerun .rrd) and report: pass ``sinks=[...]`` to run_scenario here.
+    if not result.passed:
+        typer.echo(f"FAILED: {sc.name}", err=True)
+        raise typer.Exit(1)
+    typer.echo(f"PASSED: {sc.name}")
+
+
+@scenario_app.command("list")
+def list_cmd(
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """List the library scenarios."""
+    from services.scenario.model import library_names, load_scenario
+
+    rows = []
+    for name in library_names():
+        sc = load_scenario(name)
+        rows.append({"name": sc.name, "operator": sc.operator, "clock": sc.clock,
+                     "ticks": sc.max_ticks, "timeline": [e.kind for e in sc.timeline],
+                     "assertions": len(sc.assertions), "description": sc.description})
+    if as_json:
+        typer.echo(json.dumps(rows, indent=2))
+        return
+    for r in rows:
+        typer.echo(f"{r['name']:<24} {r['operator']:<13} {r['clock']:<5} "
+                   f"{','.join(r['timeline']) or '-':<22} {r['description']}")
+
+
+@scenario_app.command("show")
+def show_cmd(scenario: Annotated[str, typer.Argument(help="A scenario file or library name.")]
+             ) -> None:
+    """Print a scenario file."""
+    from services.scenario.model import ScenarioError, resolve
+
+    try:
+        typer.echo(resolve(scenario).read_text())
+    except ScenarioError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
