@@ -21,7 +21,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, PositiveFloat
 
 from teleop_core import euler_params as ep
-from teleop_core.control.pose import PoseTwist
+from teleop_core.euler_angles import rpy_to_matrix
+from teleop_core.poses import PoseTwist
 
 __all__ = ["MappingConfig", "WorkspaceMapping"]
 
@@ -85,21 +86,6 @@ class MappingConfig(BaseModel):
     rotation_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def mapping(self) -> WorkspaceMapping:
-        r, p, y = np.radians(self.rotation_rpy_deg)
-        R = _rz(y) @ _ry(p) @ _rx(r)
+        R = rpy_to_matrix(np.radians(self.rotation_rpy_deg))
         return WorkspaceMapping(scale=self.scale, R_slave_master=R)
 
-
-def _rx(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def _ry(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def _rz(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
