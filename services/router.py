@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 import threading
@@ -38,6 +39,8 @@ log = logging.getLogger(__name__)
 
 #: The presence side of routers (and of anything that is not one arm's process).
 SIDE = "system"
+#: Environment variable naming the router when ``name`` is not given (compose.yaml).
+NAME_ENV = "TELEOP_ROUTER_NAME"
 
 
 def router_zenoh_config(
@@ -88,7 +91,7 @@ def _install_signals(stop: threading.Event) -> None:
 def main(
     config,
     *,
-    name: str = "router",
+    name: str | None = None,
     listen: Sequence[str] | None = None,
     certs_dir: str | Path | None = None,
     acl: bool = True,
@@ -97,7 +100,12 @@ def main(
     on_ready: Callable[[Transport], None] | None = None,
 ) -> int:
     """Run the router until SIGINT/SIGTERM or ``stop``; 0 on a clean stop, 1 if it cannot
-    open (for instance its port is taken). ``on_ready(transport)`` runs once it listens."""
+    open (for instance its port is taken). ``on_ready(transport)`` runs once it listens.
+
+    ``name`` (presence ``system/presence/<name>``) defaults to ``$TELEOP_ROUTER_NAME``, else
+    ``router``: give each router of a deployment its own.
+    """
+    name = name or os.environ.get(NAME_ENV) or "router"
     stop = stop if stop is not None else threading.Event()
     _install_signals(stop)
     zconf = router_zenoh_config(config, listen=listen, certs_dir=certs_dir, acl=acl,
@@ -134,7 +142,8 @@ def cli(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m services.router", description=__doc__
                                      .splitlines()[0])
     parser.add_argument("--config", default=None, help="TOML (or JSON) cell configuration")
-    parser.add_argument("--name", default="router", help="presence name (system/presence/N)")
+    parser.add_argument("--name", default=None,
+                        help=f"presence name (system/presence/N); default ${NAME_ENV} or router")
     parser.add_argument("--listen", action="append", default=None,
                         help="listen endpoint (repeatable); replaces transport.listen")
     parser.add_argument("--certs", default=None, help="certificate directory: TLS + mTLS")
@@ -142,7 +151,8 @@ def cli(argv: list[str] | None = None) -> int:
     parser.add_argument("--cell", action="append", default=None,
                         help="cells the access policy covers (repeatable)")
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format=f"%(levelname)s {args.name}: %(message)s")
+    label = args.name or os.environ.get(NAME_ENV) or "router"
+    logging.basicConfig(level=logging.INFO, format=f"%(levelname)s {label}: %(message)s")
     try:
         config = load_config(args.config)
         return main(config, name=args.name, listen=args.listen, certs_dir=args.certs,

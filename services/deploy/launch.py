@@ -55,6 +55,7 @@ class Proc:
     popen: subprocess.Popen
     lines: list[str] = field(default_factory=list)
     _cond: threading.Condition = field(default_factory=threading.Condition)
+    _terminated: bool = False
 
     @property
     def pid(self) -> int:
@@ -72,10 +73,16 @@ class Proc:
             self._cond.wait_for(seen, timeout)
             return any(text in line for line in self.lines)
 
+    def terminate(self) -> None:
+        """SIGTERM, once: a second one could hit the interpreter's shutdown, where Python has
+        restored the default handler, and kill a process that was stopping cleanly."""
+        if not self._terminated and self.popen.poll() is None:
+            self._terminated = True
+            self.popen.terminate()
+
     def stop(self, timeout: float = 5.0) -> int:
         """SIGTERM, then SIGKILL after ``timeout``; the exit code."""
-        if self.popen.poll() is None:
-            self.popen.terminate()
+        self.terminate()
         try:
             return self.popen.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -126,6 +133,5 @@ def wait_all(procs: Sequence[Proc], timeout: float) -> bool:
 def stop_all(procs: Sequence[Proc], timeout: float = 5.0) -> dict[str, int]:
     """SIGTERM to all at once, then wait (SIGKILL stragglers); exit codes by name."""
     for p in procs:
-        if p.poll() is None:
-            p.popen.terminate()
+        p.terminate()
     return {p.name: p.stop(timeout) for p in procs}

@@ -1,0 +1,106 @@
+# Two sites and a router (docs/deployment.md):
+#
+#   operator_site: master-hw, master ── operator-router ─┐
+#                                                         router (on both networks)
+#   remote_site:   slave, slave-hw   ── remote-router ───┘
+#
+# Every service is a Zenoh client of its own site's router; the site routers join through
+# the central router, the only path between the sites. Configs come from ./deploy.
+#
+#   docker compose up --build                      # lockstep demo, then the services exit
+#   TELEOP_CLOCK=realtime docker compose up        # wall-clock loops
+#   docker compose --profile recorder up           # + the recorder (Rerun)
+#   docker compose --profile impairment up         # + netem delay/loss on the router
+#   TELEOP_RECORDING_ID=run-42 docker compose up   # one recording id for every service
+name: teleop
+
+x-teleop: &teleop
+  image: teleop:0.1.0
+  build: .
+  init: true
+  volumes:
+    - ./deploy:/deploy:ro
+  environment: &teleop-env
+    TELEOP_RECORDING_ID: ${TELEOP_RECORDING_ID:-teleop-compose}
+    TELEOP__RUN__CLOCK: ${TELEOP_CLOCK:-sim}
+
+services:
+  router:
+    <<: *teleop
+    command: ["run", "router", "--config", "/deploy/router.toml"]
+    environment:
+      <<: *teleop-env
+      TELEOP_ROUTER_NAME: router
+    networks: [operator_site, remote_site]
+    restart: unless-stopped
+
+  operator-router:
+    <<: *teleop
+    command: ["run", "router", "--config", "/deploy/operator-router.toml"]
+    environment:
+      <<: *teleop-env
+      TELEOP_ROUTER_NAME: operator-router
+    networks: [operator_site]
+    depends_on: [router]
+    restart: unless-stopped
+
+  remote-router:
+    <<: *teleop
+    command: ["run", "router", "--config", "/deploy/remote-router.toml"]
+    environment:
+      <<: *teleop-env
+      TELEOP_ROUTER_NAME: remote-router
+    networks: [remote_site]
+    depends_on: [router]
+    restart: unless-stopped
+
+  master-hw:
+    <<: *teleop
+    command: ["run", "master-hw", "--config", "/deploy/operator.toml"]
+    networks: [operator_site]
+    depends_on: [operator-router]
+
+  master:
+    <<: *teleop
+    command: ["run", "master", "--config", "/deploy/operator.toml"]
+    networks: [operator_site]
+    depends_on: [operator-router]
+
+  slave:
+    <<: *teleop
+    command: ["run", "slave", "--config", "/deploy/remote.toml"]
+    networks: [remote_site]
+    depends_on: [remote-router]
+
+  slave-hw:
+    <<: *teleop
+    command: ["run", "slave-hw", "--config", "/deploy/remote.toml"]
+    networks: [remote_site]
+    depends_on: [remote-router]
+
+  recorder:
+    <<: *teleop
+    profiles: [recorder]
+    command: ["run", "recorder", "--config", "/deploy/recorder.toml"]
+    volumes:
+      - ./deploy:/deploy:ro
+      - ./recordings:/recordings
+    networks: [operator_site]
+    depends_on: [router]
+
+  impairment:
+    <<: *teleop
+    profiles: [impairment]
+    network_mode: "service:router"
+    cap_add: [NET_ADMIN]
+    entrypoint: ["/bin/sh", "/deploy/impair.sh"]
+    command: []
+    environment:
+      IMPAIR_DELAY_MS: ${IMPAIR_DELAY_MS:-20}
+      IMPAIR_JITTER_MS: ${IMPAIR_JITTER_MS:-0}
+      IMPAIR_LOSS_PCT: ${IMPAIR_LOSS_PCT:-0}
+    depends_on: [router]
+
+networks:
+  operator_site: {}
+  remote_site: {}
