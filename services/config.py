@@ -15,7 +15,15 @@ import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, PositiveInt, ValidationError
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PositiveFloat,
+    PositiveInt,
+    ValidationError,
+    model_validator,
+)
 
 from services.faults import Impairment
 from services.recorder.sink_config import SinkConfig
@@ -81,6 +89,31 @@ class CellConfig(BaseModel):
     slave_site: SlaveSiteConfig = Field(default_factory=SlaveSiteConfig)
     transport: ZenohConfig = Field(default_factory=ZenohConfig)
     recorder: RecorderConfig = Field(default_factory=RecorderConfig)
+
+    @model_validator(mode="after")
+    def _one_cell_name(self) -> CellConfig:
+        """``cell`` names the cell everywhere: the transport's key space follows it."""
+        if self.transport.cell == self.cell:
+            return self
+        if "cell" in self.transport.model_fields_set:
+            raise ValueError(
+                f"transport.cell: {self.transport.cell!r} differs from cell {self.cell!r}"
+            )
+        transport = self.transport.model_copy(update={"cell": self.cell})
+        return self.model_copy(update={"transport": transport})
+
+    @model_validator(mode="after")
+    def _one_rate(self) -> CellConfig:
+        """The loops' rate and both sites' control periods must agree."""
+        period = 1.0 / self.run.rate_hz
+        for site in ("master_site", "slave_site"):
+            got = getattr(self, site).physics.control_period_s
+            if abs(got - period) > 1e-12:
+                raise ValueError(
+                    f"{site}.physics.control_period_s: {got} s does not match run.rate_hz "
+                    f"= {self.run.rate_hz} Hz"
+                )
+        return self
     impairments: list[Impairment] = []
 
 
