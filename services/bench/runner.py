@@ -41,7 +41,7 @@ def resolve(only: list[str] | None) -> list[str]:
             elif name in ENTRIES:
                 wanted.add(ENTRIES[name])
             else:
-                known = ", ".join([*GROUPS, *ENTRIES])
+                known = ", ".join(dict.fromkeys([*GROUPS, *ENTRIES]))
                 raise ValueError(f"only: unknown benchmark {name!r}; known: {known}")
     return [g for g in GROUPS if g in wanted]
 
