@@ -7,7 +7,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from services.scenario.assert_base import AssertionResult, Base, Window
-from services.scenario.signals import QUANTITIES, STATISTICS, quantity, statistic
+from services.scenario.signals import QUANTITIES, quantity, statistic
 from services.summary import THRESHOLDS
 
 __all__ = ["Metric", "Signal"]
@@ -15,11 +15,12 @@ __all__ = ["Metric", "Signal"]
 
 class Signal(Base):
     """A ``statistic`` of a per-tick ``quantity`` over a ``window`` is ≤ ``max`` / ≥ ``min``
-    (see :mod:`services.scenario.signals` for the quantities)."""
+    (see :mod:`services.scenario.signals` for the quantities). ``statistic = "all"``: every
+    value of the window is within the bounds (the value reported is ``[lowest, highest]``)."""
 
     kind: Literal["signal"] = "signal"
     quantity: str
-    statistic: Literal["max", "min", "mean", "rms", "std", "p2p"] = "max"
+    statistic: Literal["max", "min", "mean", "rms", "std", "p2p", "all"] = "max"
     max: float | None = None
     min: float | None = None
     window: Window = Field(default_factory=Window)
@@ -30,7 +31,6 @@ class Signal(Base):
             raise ValueError(f"quantity: unknown {self.quantity!r}; known: {sorted(QUANTITIES)}")
         if self.max is None and self.min is None:
             raise ValueError("max or min: give at least one bound")
-        assert self.statistic in STATISTICS
         return self
 
     def title(self) -> str:
@@ -40,10 +40,14 @@ class Signal(Base):
         ticks = self.window.ticks(ctx)
         if ticks.size == 0:
             return self.result(False, None, {"max": self.max, "min": self.min, "ticks": 0})
-        value = statistic(self.statistic, quantity(self.quantity, ctx.records.arrays,
-                                                   slice(ticks[0], ticks[-1] + 1)))
+        values = quantity(self.quantity, ctx.records.arrays, ticks)
+        bound = {k: v for k, v in (("min", self.min), ("max", self.max)) if v is not None}
+        if self.statistic == "all":
+            lo, hi = float(values.min()), float(values.max())
+            ok = (self.max is None or hi <= self.max) and (self.min is None or lo >= self.min)
+            return self.result(ok, [round(lo, 6), round(hi, 6)], bound)
+        value = statistic(self.statistic, values)
         ok = (self.max is None or value <= self.max) and (self.min is None or value >= self.min)
-        bound = {k: v for k, v in (("max", self.max), ("min", self.min)) if v is not None}
         return self.result(ok, round(value, 6), bound)
 
 

@@ -52,12 +52,12 @@ STATISTICS = {
 }
 
 
-def quantity(name: str, arrays, window: slice) -> np.ndarray:
-    """The values of quantity ``name`` on the ticks of ``window``."""
+def quantity(name: str, arrays, ticks: np.ndarray) -> np.ndarray:
+    """The values of quantity ``name`` on ``ticks`` (an index array)."""
     if name == "slave_drift_mm":
-        x = arrays["x_s"][window]
+        x = arrays["x_s"][ticks]
         return np.linalg.norm(x - x[:1], axis=1) * 1000.0
-    return QUANTITIES[name](arrays)[window]
+    return QUANTITIES[name](arrays)[ticks]
 
 
 def statistic(name: str, values: np.ndarray) -> float | None:
