@@ -1,6 +1,8 @@
 """The real cell (master-hw, master, slave, slave-hw, recorder: ``python -m services.run``) runs
 through a router with mTLS and the default access policy, each service a TLS client with its
-own certificate.
+own certificate, while an intruder with another identity of the same CA publishes master
+poses and slave torque commands under spoofed sender ids: none is applied (the recorded run
+equals the reference bit for bit).
 
 The run uses the lockstep clock with a very long ``lockstep_timeout_s``: if the policy denied
 any key a service needs, a loop would wait for it (far beyond the bound on the processes'
@@ -14,14 +16,21 @@ import json
 import os
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from security_peer import REPO_ROOT, SecurityPeer
 from transport_fixtures import EVENT_TIMEOUT_S, free_tcp_port, unique_prefix
 
+from dashboards.readback import load_recording
+from services.config import load_config
+from services.local import run_reference
 from services.procs import EXTRA_SERVICES, SERVICES
 from services.security import default_policy, init_certs, tls_endpoint, tls_identity_overrides
+from services.transport import Transport, ZenohConfig
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -47,6 +56,35 @@ def _service_config(tmp: Path, name: str, endpoint: str, prefix: str, certs: Pat
     return path
 
 
+_SENT = [0]
+
+
+def _intrude(certs: Path, endpoint: str, prefix: str, stop: threading.Event) -> None:
+    """Another identity of the same CA (the recorder's certificate) spoofs the master's
+    sender id and publishes master poses and slave torque commands while the cell runs."""
+    from services.nodes.samples import PoseSample
+    from services.wire import StreamPublisher, pose_msg, torque_msg
+    from teleop_core.control import PoseTwist
+    from teleop_core.messages import SafetyState
+
+    config = ZenohConfig(mode="client", connect=[endpoint], prefix=prefix,
+                         json5_overrides=tls_identity_overrides(certs, "recorder"))
+    with Transport(config) as transport:
+        poses = StreamPublisher(transport.publisher(transport.key("master", "pose")),
+                                "cell0/master")
+        torques = StreamPublisher(transport.publisher(transport.key("slave", "hw/torque_cmd")),
+                                  "cell0/slave")
+        far = PoseTwist(np.array([0.9, 0.3, 0.2]), np.array([0.0, 0.0, 0.0, 1.0]),
+                        np.zeros(3), np.zeros(3))
+        tick = 0
+        while not stop.wait(0.01):
+            tick += 1
+            poses.put(pose_msg(poses, PoseSample(tick, far, np.zeros(6),
+                                                 SafetyState.ENGAGED), None))
+            torques.put(torque_msg(torques, tick, np.full(7, 50.0)))
+            _SENT[0] += 1
+
+
 def test_cell_runs_through_a_tls_router_with_the_default_policy(tmp_path: Path) -> None:
     certs = tmp_path / "certs"
     init_certs(certs)
@@ -60,6 +98,14 @@ def test_cell_runs_through_a_tls_router_with_the_default_policy(tmp_path: Path) 
     procs: dict[str, subprocess.Popen] = {}
     try:
         router.expect("READY", timeout=EVENT_TIMEOUT_S)
+        stop = threading.Event()
+        intruder = threading.Thread(
+            target=_intrude, args=(certs, endpoint, prefix, stop), daemon=True
+        )
+        intruder.start()
+        deadline = time.monotonic() + EVENT_TIMEOUT_S
+        while _SENT[0] < 5 and time.monotonic() < deadline:  # the intruder is connected
+            time.sleep(0.01)
         env = dict(os.environ, PYTHONPATH=str(REPO_ROOT))
         for name in SERVICES + EXTRA_SERVICES:
             config = _service_config(tmp_path, name, endpoint, prefix, certs)
@@ -71,9 +117,15 @@ def test_cell_runs_through_a_tls_router_with_the_default_policy(tmp_path: Path) 
                 cwd=tmp_path,
             )
         codes = {name: proc.wait(timeout=RUN_BOUND_S) for name, proc in procs.items()}
+        stop.set()
+        intruder.join(timeout=EVENT_TIMEOUT_S)
         logs = {n: (tmp_path / f"{n}.log").read_text()[-1500:] for n, c in codes.items() if c}
         assert all(code == 0 for code in codes.values()), (codes, logs)
-        assert (tmp_path / "run.rrd").stat().st_size > 0
+        assert _SENT[0] > 10, "the intruder really published while the cell ran"
+        # Nothing the intruder sent was applied: the recorded run equals the reference.
+        recorded = load_recording(tmp_path / "run.rrd").records
+        reference = run_reference(load_config(overrides={"run.max_ticks": TICKS})).records
+        assert recorded.equal(reference) == []
     finally:
         for proc in procs.values():
             if proc.poll() is None:
