@@ -1,0 +1,123 @@
+"""Scenario files: parsing, validation errors naming file and field, the library, the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from services.faults import ProcessFault
+from services.scenario import ScenarioError, library_names, load_scenario
+from services.scenario.assertions import AssertionResult
+from services.scenario.cli import scenario_app
+
+GOOD = """
+name = "tiny"
+description = "a test"
+operator = "free_space"
+max_ticks = 1200
+seed = 4
+
+[config]
+"safety.stale_ticks" = 30
+
+[[timeline]]
+kind = "loss"
+stream = "master/pose"
+probability = 0.1
+
+[[timeline]]
+kind = "kill"
+name = "k"
+service = "master"
+at_tick = 900
+
+[[assert]]
+kind = "hold_within"
+event = "k"
+ticks = 31
+"""
+
+
+def write(tmp_path, text: str, name: str = "tiny.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_a_scenario_file_becomes_a_cell_config(tmp_path):
+    sc = load_scenario(write(tmp_path, GOOD))
+    cfg = sc.cell_config()
+    assert cfg.run.scenario == "free_space" and cfg.run.max_ticks == 1200
+    assert cfg.safety.stale_ticks == 30
+    assert [e.kind for e in cfg.impairments] == ["loss", "kill"]
+    assert cfg.impairments[0].seed == 4, "the scenario's seed reaches its impairments"
+    assert [f.label for f in sc.process_faults] == ["k"]
+    assert cfg.transport.prefix != sc.cell_config().transport.prefix, "unique per run"
+
+
+@pytest.mark.parametrize(("change", "expected"), [
+    (("probability = 0.1", "probability = 2"), "tiny.toml: invalid scenario"),
+    (("probability = 0.1", "probability = 2"), "timeline.0.loss.probability"),
+    (('operator = "free_space"', 'operator = "juggling"'), "operator: unknown 'juggling'"),
+    (('event = "k"', 'event = "nope"'), "event 'nope' is not in the timeline"),
+    (("ticks = 31", "tick = 31"), "assert.0.hold_within.tick"),
+    (('"safety.stale_ticks" = 30', '"safety.stale_tick" = 30'), "safety.stale_tick"),
+    (('"safety.stale_ticks" = 30', '"run.max_ticks" = 30'), "config: ['run.max_ticks']"),
+    (("max_ticks = 1200", "max_ticks = 1200\nduration_s = 2.0"), "max_ticks, duration_s"),
+    (('name = "tiny"', 'name = "Tiny Run"'), "name"),
+    (("seed = 4", "seed = 4\ncolour = 1"), "colour"),
+])
+def test_errors_name_the_file_and_the_field(tmp_path, change, expected):
+    path = write(tmp_path, GOOD.replace(*change))
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(path)
+    assert expected in str(err.value)
+
+
+def test_a_toml_syntax_error_names_the_file(tmp_path):
+    with pytest.raises(ScenarioError, match="broken.toml"):
+        load_scenario(write(tmp_path, "name = ", "broken.toml"))
+
+
+def test_unknown_scenario_lists_the_library():
+    with pytest.raises(ScenarioError, match="blackout_contact"):
+        load_scenario("no_such_scenario")
+
+
+def test_the_library_is_complete_and_valid():
+    names = library_names()
+    assert len(names) >= 10
+    kinds = set()
+    for name in names:
+        sc = load_scenario(name)
+        assert sc.name == name, "file name = scenario name"
+        assert sc.clock == "sim" and sc.assertions and sc.description
+        kinds |= {e.kind for e in sc.timeline}
+        assert any(a.kind in ("all_finite", "torque_within_limits") for a in sc.assertions)
+        for e in sc.process_faults:
+            assert isinstance(e, ProcessFault)
+    assert kinds >= {"delay", "jitter", "loss", "burst_loss", "duplicate", "reorder",
+                     "corrupt", "blackout", "rate_limit", "kill", "freeze", "restart"}
+
+
+def test_known_failures_fail_the_scenario_only_when_they_pass():
+    def r(passed, known=None):
+        return AssertionResult("a", passed, 1, 2, known)
+
+    assert r(True).ok and not r(False).ok
+    assert r(False, "why").ok and r(False, "why").verdict == "XFAIL"
+    assert not r(True, "why").ok and r(True, "why").verdict == "XPASS"
+
+
+def test_cli_list_and_show():
+    runner = CliRunner()
+    out = runner.invoke(scenario_app, ["list", "--json"])
+    assert out.exit_code == 0, out.output
+    rows = json.loads(out.output[out.output.index("["):])
+    assert {r["name"] for r in rows} == set(library_names())
+    out = runner.invoke(scenario_app, ["show", "blackout_contact"])
+    assert out.exit_code == 0 and 'kind = "blackout"' in out.output
+    out = runner.invoke(scenario_app, ["run", "no_such_scenario"])
+    assert out.exit_code == 2

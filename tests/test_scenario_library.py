@@ -1,0 +1,69 @@
+"""Every library scenario, run with real processes in lockstep (``teleop scenario run``),
+and the reproducibility of impaired lockstep runs.
+
+Each scenario's assertions were chosen to hold for the current controller; properties it
+misses are marked ``known_failure`` in the file (XFAIL; an XPASS fails the run).
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from services.local import run_reference
+from services.scenario import Scenario, library_names, run_scenario
+from services.scenario.cli import scenario_app
+
+pytestmark = pytest.mark.timeout(300)
+
+
+@pytest.mark.parametrize("name", library_names())
+def test_library_scenario_passes(name, tmp_path):
+    out = tmp_path / f"{name}.json"
+    result = CliRunner().invoke(scenario_app, ["run", name, "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    data = json.loads(out.read_text())
+    assert data["scenario"] == name and data["passed"] is True
+    assert set(data) >= {"scenario", "passed", "assertions", "summary"}
+    for a in data["assertions"]:
+        assert set(a) >= {"name", "passed", "value", "bound"}
+        assert a["passed"] is (a.get("known_failure") is None), a
+    assert data["summary"]["ticks"] > 0 and "metrics" in data["summary"]
+
+
+def _scenario(timeline, ticks=1500, **config) -> Scenario:
+    return Scenario.model_validate({
+        "name": "adhoc", "operator": "free_space", "max_ticks": ticks, "seed": 21,
+        "config": config, "timeline": timeline,
+        "assert": [{"kind": "all_finite"}],
+    })
+
+
+def test_impaired_lockstep_runs_are_reproducible_bit_for_bit():
+    sc = _scenario([
+        {"kind": "loss", "stream": "master/pose", "probability": 0.2},
+        {"kind": "burst_loss", "stream": "slave/pose", "p": 0.01, "r": 0.1},
+        {"kind": "jitter", "stream": "master/pose", "mean_ticks": 3, "spread_ticks": 2},
+        {"kind": "duplicate", "stream": "slave/pose", "probability": 0.1},
+        {"kind": "corrupt", "stream": "master/pose", "probability": 0.02},
+    ])
+    first, second = run_scenario(sc), run_scenario(sc)
+    assert first.run.ok and second.run.ok
+    assert first.run.records.equal(second.run.records) == []
+    for service in ("master", "slave"):
+        assert first.run.finals[service]["rejected"] == second.run.finals[service]["rejected"]
+    assert first.run.finals["slave"]["rejected"]["undecodable"] > 0
+
+
+def test_a_channel_delay_equals_a_longer_cross_site_delay_of_the_reference():
+    sc = _scenario([{"kind": "delay", "stream": "master/pose", "delay_ticks": 4},
+                    {"kind": "delay", "stream": "slave/pose", "delay_ticks": 4}],
+                   **{"safety.stale_ticks": 30})
+    result = run_scenario(sc)
+    assert result.run.ok
+    reference = run_reference(sc.cell_config().model_copy(
+        update={"run": result.config.run.model_copy(update={"delay_ticks": 5}),
+                "impairments": []})).records
+    assert result.run.records.equal(reference) == []
