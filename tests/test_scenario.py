@@ -77,7 +77,7 @@ def test_errors_name_the_file_and_the_field(tmp_path, change, expected):
 
 
 def test_a_toml_syntax_error_names_the_file(tmp_path):
-    with pytest.raises(ScenarioError, match="broken.toml"):
+    with pytest.raises(ScenarioError, match=r"broken\.toml"):
         load_scenario(write(tmp_path, "name = ", "broken.toml"))
 
 
