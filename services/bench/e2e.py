@@ -148,6 +148,7 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
         "encode_put": put - step,
         "torque_build_encode": encoded - step,
         "torque_put": put - encoded,
+        "one_way_without_node_step": (put - stamp) - (step - take),
         "round_trip": res["round_trip_ns"],
     }
     figures: dict[str, float | int | bool] = {
