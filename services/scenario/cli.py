@@ -50,6 +50,7 @@ def run_cmd(
         if a.known_failure:
             line += f"  [known failure: {a.known_failure}]"
         typer.echo(line)
+    typer.echo("figures: " + _fmt(result.figures))
     run = result.run
     typer.echo(f"{run.records.n} ticks in {run.wall_s:.1f} s wall; exit codes {run.exit_codes}")
     if json_path is not None:

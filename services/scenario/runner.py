@@ -19,6 +19,7 @@ from pathlib import Path
 from services.faults import fault_control
 from services.scenario.assertions import AssertionResult
 from services.scenario.context import RunContext
+from services.scenario.figures import figures
 from services.scenario.model import Scenario, load_scenario
 from services.summary import build_summary
 
@@ -33,18 +34,21 @@ class ScenarioResult:
     summary: dict
     assertions: list[AssertionResult]
     fault_log: list[dict] = field(default_factory=list)
+    figures: dict = field(default_factory=dict)
 
     @property
     def passed(self) -> bool:
         return all(a.ok for a in self.assertions)
 
     def as_json(self) -> dict:
-        """``{"scenario", "passed", "assertions": [...], "summary", "faults", "wall_s"}``."""
+        """``{"scenario", "passed", "assertions": [...], "summary", "figures", "faults",
+        "wall_s"}``."""
         return {
             "scenario": self.scenario.name,
             "passed": self.passed,
             "assertions": [a.as_json() for a in self.assertions],
             "summary": self.summary,
+            "figures": self.figures,
             "faults": self.fault_log,
             "wall_s": round(self.run.wall_s, 2),
         }
@@ -74,7 +78,7 @@ def run_scenario(
     summary = build_summary(run.records, config, loops, rejected)
     ctx = RunContext(scenario, config, run, summary, log)
     results = [a.evaluate(ctx) for a in scenario.assertions]
-    result = ScenarioResult(scenario, config, run, summary, results, log)
+    result = ScenarioResult(scenario, config, run, summary, results, log, figures(ctx))
     for sink in sinks:
         sink(result)
     return result
