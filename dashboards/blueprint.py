@@ -3,10 +3,12 @@
 Top row: the two sites side by side, each in its own 3D view because the master's and the
 slave's bases are separate worlds: the Kraft master with the operator's target (master base
 frame), and the iiwa slave with the table, the wall, its tool frame and the master's tool
-mapped into the common frame. Bottom row: tabs of time series (tracking error Δx, δε̂,
-operator force against the scaled contact force, joint torques, Lyapunov value, loop
-timing, peer sample age (RTT), gains and states) and the text log of transitions,
-rejections and recorder events.
+mapped into the common frame. Bottom row: tabs of time series (position error in mm,
+orientation error in degrees and as δε̂, operator force against the scaled contact force,
+hand and contact force components, joint torques; safety states, gains, Lyapunov value,
+loop timing, peer sample age) and the text log of transitions, rejections and recorder
+events. Every view's name says its unit (and frame); every series is named and coloured
+(:mod:`services.recorder.series`); the time axis is ``sim_time`` in seconds.
 
 Entity paths come from :mod:`services.recorder.paths`; the blueprint is sent inside the
 recording by ``RerunSink(..., blueprint=teleop_blueprint())``.
@@ -19,11 +21,15 @@ import rerun.blueprint as rrb
 from services.recorder import paths
 
 __all__ = [
+    "contact_force_view",
     "event_log_view",
     "force_view",
+    "gains_view",
+    "hand_force_view",
     "loop_timing_view",
     "lyapunov_view",
     "master_view",
+    "orientation_angle_view",
     "orientation_error_view",
     "rtt_view",
     "slave_view",
@@ -53,49 +59,55 @@ def slave_view() -> rrb.Spatial3DView:
 
 
 def tracking_error_view() -> rrb.TimeSeriesView:
-    """Δx = x_s − x_m (m, common frame), the slave's coupling error."""
-    return rrb.TimeSeriesView(origin="/records/e_s/dx", name="Δx (m)")
+    """|x_s − x_m| and Δx = x_s − x_m (mm, common frame) while both sides are engaged."""
+    return rrb.TimeSeriesView(origin=paths.POSITION_ERROR,
+                              name="Position error slave − master (mm)")
+
+
+def orientation_angle_view() -> rrb.TimeSeriesView:
+    """The angle between the two tool orientations, 2·asin|δε̂| (deg)."""
+    return rrb.TimeSeriesView(origin=paths.ORIENTATION_ANGLE, name="Orientation error (deg)")
 
 
 def orientation_error_view() -> rrb.TimeSeriesView:
-    """δε̂ (eq. 15), the Euler-parameter orientation error."""
-    return rrb.TimeSeriesView(origin="/records/e_s/deps", name="δε̂")
-
-
-def error_norms_view() -> rrb.TimeSeriesView:
-    return rrb.TimeSeriesView(
-        origin="/plots", contents=[paths.POSITION_ERROR, paths.ORIENTATION_ERROR],
-        name="|x_s − x_m| (mm), |δε̂|",
-    )
+    """|δε̂| and δε̂ (eq. 15), the Euler-parameter orientation error (unitless)."""
+    return rrb.TimeSeriesView(origin=paths.ORIENTATION_ERROR,
+                              name="δε̂, eq. 15 (unitless, |δε̂| = sin θ/2)")
 
 
 def force_view() -> rrb.TimeSeriesView:
     """|F_hand| against α·s·|F_contact|: equal in steady contact (eq. 31)."""
-    return rrb.TimeSeriesView(origin=paths.FORCE_NORMS, name="Operator vs contact force (N)")
+    return rrb.TimeSeriesView(origin=paths.FORCE_NORMS,
+                              name="Operator force vs scaled contact force (N)")
 
 
-def force_components_view() -> rrb.TimeSeriesView:
-    return rrb.TimeSeriesView(
-        origin="/records",
-        contents=["/records/hand_wrench_m/force", "/records/wrench_s/force"],
-        name="F_hand (master base), F_contact (slave base)",
-    )
+def hand_force_view() -> rrb.TimeSeriesView:
+    """The operator's force on the master handle (N, master base frame)."""
+    return rrb.TimeSeriesView(origin="/records/hand_wrench_m/force",
+                              name="Hand force on the master (N, master base)")
+
+
+def contact_force_view() -> rrb.TimeSeriesView:
+    """The F/T sensor's contact force at the slave tool (N, slave base frame)."""
+    return rrb.TimeSeriesView(origin="/records/wrench_s/force",
+                              name="Contact force on the slave (N, slave base)")
 
 
 def torque_view(side: str) -> rrb.TimeSeriesView:
     """Commanded joint torques (N·m) of ``side`` ("master" or "slave")."""
     suffix = {"master": "m", "slave": "s"}[side]
-    return rrb.TimeSeriesView(origin=f"/records/tau_{suffix}", name=f"τ {side} (N·m)")
+    return rrb.TimeSeriesView(origin=f"/records/tau_{suffix}",
+                              name=f"Joint torques, {side} (N·m)")
 
 
 def lyapunov_view() -> rrb.TimeSeriesView:
     """L (eq. 46) where it was computed."""
-    return rrb.TimeSeriesView(origin=paths.LYAPUNOV, name="Lyapunov L (J)")
+    return rrb.TimeSeriesView(origin=paths.LYAPUNOV, name="Lyapunov function L, eq. 46 (J)")
 
 
 def loop_timing_view() -> rrb.TimeSeriesView:
     """Loop period and compute time of every loop (µs)."""
-    return rrb.TimeSeriesView(origin=paths.LOOPS, name="Loop period / compute (µs)")
+    return rrb.TimeSeriesView(origin=paths.LOOPS, name="Loop period and compute time (µs)")
 
 
 def rtt_view() -> rrb.TimeSeriesView:
@@ -103,20 +115,21 @@ def rtt_view() -> rrb.TimeSeriesView:
     pose echo (``age_m``, ``age_s``)."""
     return rrb.TimeSeriesView(
         origin="/records", contents=["/records/age_m", "/records/age_s"],
-        name="Peer sample age / RTT (ticks)",
+        name="Age of the peer's pose used (ticks)",
     )
 
 
 def gains_view() -> rrb.TimeSeriesView:
+    """Gain scale of each side (0 = disengaged, 1 = full coupling)."""
     return rrb.TimeSeriesView(
         origin="/records", contents=["/records/gain_m", "/records/gain_s"],
-        name="Gain scale master / slave",
+        name="Gain scale (0 … 1)",
     )
 
 
 def states_view() -> rrb.StateTimelineView:
     """Safety state of each side and the operator script's phase, as lanes."""
-    return rrb.StateTimelineView(origin="/states", name="States and phase")
+    return rrb.StateTimelineView(origin="/states", name="Safety states and operator phase")
 
 
 def event_log_view() -> rrb.TextLogView:
@@ -127,9 +140,9 @@ def event_log_view() -> rrb.TextLogView:
 def teleop_blueprint() -> rrb.Blueprint:
     """The whole dashboard (see the module docstring)."""
     plots = rrb.Horizontal(
-        rrb.Tabs(tracking_error_view(), orientation_error_view(), error_norms_view(),
+        rrb.Tabs(tracking_error_view(), orientation_angle_view(), orientation_error_view(),
                  name="Tracking"),
-        rrb.Tabs(force_view(), force_components_view(), torque_view("master"),
+        rrb.Tabs(force_view(), hand_force_view(), contact_force_view(), torque_view("master"),
                  torque_view("slave"), name="Forces"),
         rrb.Tabs(states_view(), gains_view(), lyapunov_view(), loop_timing_view(),
                  rtt_view(), name="System"),

@@ -16,8 +16,10 @@ from dashboards.blueprint import teleop_blueprint
 from services.recorder import RerunSink, SinkConfig
 from services.records import Records
 from sim_hw.kraft_urdf import kraft_urdf_path
+from teleop_core.metrics import engaged_mask
 
-__all__ = ["APPLICATION_ID", "RecordStats", "open_sink", "record_records", "record_reference"]
+__all__ = ["APPLICATION_ID", "RecordStats", "lyapunov_indices", "open_sink", "record_records",
+           "record_reference"]
 
 APPLICATION_ID = "teleop"
 
@@ -63,8 +65,19 @@ def record_records(
     if config is not None and lyapunov_stride > 0 and rec.n:
         from services.summary import lyapunov_series
 
-        idx = np.arange(0, rec.n, lyapunov_stride)
-        sink.log_lyapunov(ticks[idx], lyapunov_series(rec, config, idx))
+        idx = lyapunov_indices(rec, lyapunov_stride)
+        if idx.size:
+            sink.log_lyapunov(ticks[idx], lyapunov_series(rec, config, idx))
+
+
+def lyapunov_indices(rec: Records, stride: int = 10) -> np.ndarray:
+    """Rows at which L is recorded: every ``stride``-th tick where both sides are engaged
+    (before that the coupling is not active, and L of the unaligned arms would dwarf it)."""
+    if stride <= 0:
+        raise ValueError(f"stride: must be > 0, got {stride}")
+    engaged = engaged_mask(rec.arrays)
+    idx = np.arange(0, rec.n, stride)
+    return idx[engaged[idx]]
 
 
 def record_reference(

@@ -93,11 +93,13 @@ def report(path_rrd_or_run_dir: str | Path, out_dir: str | Path, config=None) ->
                           out / "forces.png"),
         plots.plot_orientation_error(rec, period, out / "orientation_error.png"),
     ]
-    timing = plots.plot_loop_timing(recording.loops, out / "loop_timing.png")
+    timing = plots.plot_loop_timing(recording.loops, out / "loop_timing.png", period,
+                                    config.run.clock)
     if timing is not None:
         images.append(timing)
     if recording.lyapunov is not None:
-        images.append(plots.plot_lyapunov(*recording.lyapunov, period, out / "lyapunov.png"))
+        images.append(plots.plot_lyapunov(*recording.lyapunov, period, out / "lyapunov.png",
+                                          rec))
     info = {"recording": str(rrd), "application_id": recording.application_id,
             "recording_id": recording.recording_id,
             "gaps": f"{len(recording.gaps)} ({sum(n for _, n in recording.gaps)})"}

@@ -17,7 +17,7 @@ from dashboards.record import APPLICATION_ID, record_reference
 from services.config import load_config
 from services.recorder import paths
 from services.summary import build_summary, metrics_context
-from teleop_core.metrics import compute_metrics
+from teleop_core.metrics import compute_metrics, engaged_mask
 
 TICKS = 1500
 
@@ -48,11 +48,49 @@ def test_every_per_tick_stream_has_one_row_per_tick(recorded):
         for p, _, _ in paths.field_entity(field)
     ]
     per_tick += [paths.PHASE, paths.TOOL_SLAVE, paths.TOOL_MASTER, paths.OPERATOR_TARGET,
-                 paths.POSITION_ERROR, paths.ORIENTATION_ERROR, paths.FORCE_NORMS]
+                 paths.FORCE_NORMS]
     per_tick += [paths.joint_path("master", f"kraft_joint_{i}") for i in range(1, 7)]
     per_tick += [paths.joint_path("slave", f"lbr_iiwa_joint_{i}") for i in range(1, 8)]
     counts = {p: recording.rows.get(p, 0) for p in per_tick}
     assert counts == {p: TICKS for p in per_tick}
+
+
+def test_error_plots_have_exactly_the_engaged_ticks(recorded):
+    _, run, _, _, recording = recorded
+    engaged = int(engaged_mask(run.records.arrays).sum())
+    assert 0 < engaged < TICKS  # the run starts disengaged (INIT, ALIGNING)
+    for path in (paths.POSITION_ERROR, paths.ORIENTATION_ERROR, paths.ORIENTATION_ANGLE):
+        assert recording.rows[path] == engaged, path
+
+
+def test_every_plotted_series_is_named_with_a_colour(recorded):
+    _, _, _, path, _ = recorded
+    store = RrdReader(path).stream().collect()
+    named = {}
+    for chunk in store.stream():
+        if chunk.is_static:
+            batch = chunk.to_record_batch()
+            if "SeriesLines:names" in batch.schema.names:
+                names = batch.column("SeriesLines:names").to_pylist()[0]
+                colours = batch.column("SeriesLines:colors").to_pylist()[0]
+                named[chunk.entity_path] = (names, colours)
+    scalars = [p for p, n in _scalar_widths(store).items() if n]
+    assert len(scalars) > 30
+    for entity in scalars:
+        assert entity in named, f"{entity}: plotted without series names"
+        names, colours = named[entity]
+        assert len(names) == len(colours) == _scalar_widths(store)[entity], entity
+        assert len(set(names)) == len(names), entity
+    assert named[paths.loop_path("slave", "compute_us")][0] == ["slave compute (µs)"]
+
+
+def _scalar_widths(store) -> dict[str, int]:
+    out = {}
+    for chunk in store.stream():
+        batch = chunk.to_record_batch()
+        if not chunk.is_static and "Scalars:scalars" in batch.schema.names:
+            out[chunk.entity_path] = len(batch.column("Scalars:scalars").to_pylist()[0])
+    return out
 
 
 def test_records_come_back_bit_for_bit(recorded):
@@ -90,7 +128,10 @@ def test_loop_timing_and_lyapunov_are_recorded(recorded):
     np.testing.assert_array_equal(ticks, np.arange(TICKS))
     np.testing.assert_allclose(compute_us * 1e3, run.compute_ns["slave"], rtol=1e-12)
     lticks, values = recording.lyapunov
-    np.testing.assert_array_equal(lticks, np.arange(0, TICKS, 10))
+    every_10th = np.arange(0, TICKS, 10)
+    np.testing.assert_array_equal(lticks, every_10th[engaged_mask(run.records.arrays)[
+        every_10th]])  # L only where the coupling is active
+    assert lticks[0] > 0
     assert np.all(np.isfinite(values)) and np.all(values >= 0.0)
 
 

@@ -14,7 +14,7 @@ import rerun as rr
 
 from services.recorder import paths
 from teleop_core.messages import SafetyState
-from teleop_core.metrics import orientation_errors
+from teleop_core.metrics import engaged_mask, orientation_errors
 
 __all__ = [
     "derived_columns",
@@ -26,6 +26,7 @@ __all__ = [
 ]
 
 Columns = list[tuple[str, list]]
+DerivedColumns = list[tuple[str, list, np.ndarray]]
 
 
 def time_columns(ticks: np.ndarray, period_s: float, wall_ns: np.ndarray) -> list:
@@ -100,22 +101,42 @@ def joint_columns(side: str, joints, q: np.ndarray) -> Columns:
     ]
 
 
-def derived_columns(arrays: Mapping[str, np.ndarray], force_scale: float) -> Columns:
-    """Plots derived from the records: |x_s − x_m| (mm), |δε̂| (eq. 15), and
-    ``|F_hand|`` against ``α s |F_contact|`` (eq. 31 predicts them equal in steady contact)."""
-    out: Columns = []
-    if "x_s" in arrays and "x_m" in arrays:
-        err = np.linalg.norm(arrays["x_s"] - arrays["x_m"], axis=1) * 1000.0
-        out.append((paths.POSITION_ERROR, rr.Scalars.columns(scalars=err)))
-    if "eps_s" in arrays and "eps_m" in arrays:
-        ori = orientation_errors(arrays["eps_m"], arrays["eps_s"])
-        out.append((paths.ORIENTATION_ERROR, rr.Scalars.columns(scalars=ori)))
-    if "hand_wrench_m" in arrays and "wrench_s" in arrays:
+def _engaged_rows(arrays: Mapping[str, np.ndarray], n: int) -> np.ndarray:
+    """Rows where both sides are engaged at full gain (all rows if the batch lacks states)."""
+    if all(k in arrays for k in ("state_m", "state_s", "gain_m", "gain_s")):
+        return np.nonzero(engaged_mask(arrays))[0]
+    return np.arange(n)
+
+
+def derived_columns(arrays: Mapping[str, np.ndarray], force_scale: float) -> DerivedColumns:
+    """Plots derived from the records, as ``(path, columns, rows)`` (``rows`` indexes the
+    batch; a plot with no rows is left out). On engaged ticks only (before indexing the error is
+    meaningless and would swamp the scale): the position error [|x_s − x_m|, Δx, Δy, Δz]
+    (mm), the orientation error [|δε̂|, δε̂1..3] (eq. 15, δε̂ from ``e_s``) and its angle
+    2·asin|δε̂| (deg). On every tick: ``|F_hand|`` against ``α s |F_contact|`` (N; eq. 31
+    predicts them equal in steady contact)."""
+    out: DerivedColumns = []
+    n = next(iter(arrays.values())).shape[0] if arrays else 0
+    rows = _engaged_rows(arrays, n)
+    if rows.size and "x_s" in arrays and "x_m" in arrays:
+        dx = (arrays["x_s"][rows] - arrays["x_m"][rows]) * 1000.0
+        err = np.column_stack([np.linalg.norm(dx, axis=1), dx])
+        out.append((paths.POSITION_ERROR, rr.Scalars.columns(scalars=err), rows))
+    if rows.size and "eps_s" in arrays and "eps_m" in arrays:
+        norm = orientation_errors(arrays["eps_m"][rows], arrays["eps_s"][rows])
+        angle = np.degrees(2.0 * np.arcsin(np.clip(norm, 0.0, 1.0)))
+        if "e_s" in arrays:  # δε̂ as the slave computed it (e_s[3:], eq. 15)
+            values = np.column_stack([norm, arrays["e_s"][rows, 3:6]])
+        else:
+            values = norm
+        out.append((paths.ORIENTATION_ERROR, rr.Scalars.columns(scalars=values), rows))
+        out.append((paths.ORIENTATION_ANGLE, rr.Scalars.columns(scalars=angle), rows))
+    if n and "hand_wrench_m" in arrays and "wrench_s" in arrays:
         forces = np.column_stack([
             np.linalg.norm(arrays["hand_wrench_m"][:, :3], axis=1),
             force_scale * np.linalg.norm(arrays["wrench_s"][:, :3], axis=1),
         ])
-        out.append((paths.FORCE_NORMS, rr.Scalars.columns(scalars=forces)))
+        out.append((paths.FORCE_NORMS, rr.Scalars.columns(scalars=forces), np.arange(n)))
     return out
 
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 __all__ = [
     "FIELD_ENTITIES",
-    "FIELD_SERIES",
     "TIMELINE_SIM",
     "TIMELINE_TICK",
     "TIMELINE_WALL",
@@ -50,8 +49,14 @@ STATE_MASTER = "/states/master"
 STATE_SLAVE = "/states/slave"
 STATE_PHASE = "/states/phase"
 
+#: Derived plots (``columns.derived_columns``); the error plots only on engaged ticks.
+#: [|x_s − x_m|, Δx, Δy, Δz] in mm.
 POSITION_ERROR = "/plots/position_error_mm"
+#: [|δε̂|, δε̂1, δε̂2, δε̂3] (eq. 15, unitless: |δε̂| = sin(θ/2)).
 ORIENTATION_ERROR = "/plots/orientation_error"
+#: θ = 2·asin|δε̂|, the angle between the two tool orientations, in degrees.
+ORIENTATION_ANGLE = "/plots/orientation_error_deg"
+#: [|F_hand|, α·s·|F_contact|] in N.
 FORCE_NORMS = "/plots/force_norms"
 
 EVENTS = "/events"
@@ -72,23 +77,6 @@ FIELD_ENTITIES: dict[str, tuple[tuple[str, int, int | None], ...]] = {
         ("/records/hand_wrench_m/force", 0, 3),
         ("/records/hand_wrench_m/torque", 3, 6),
     ),
-}
-
-_XYZ = ("x", "y", "z")
-#: Series names of the record entities (static SeriesLines names); joints get j1..jn.
-FIELD_SERIES: dict[str, tuple[str, ...]] = {
-    "/records/e_s/dx": ("Δx", "Δy", "Δz"),
-    "/records/e_s/deps": ("δε̂1", "δε̂2", "δε̂3"),
-    "/records/wrench_s/force": tuple(f"F{a}" for a in _XYZ),
-    "/records/wrench_s/torque": tuple(f"M{a}" for a in _XYZ),
-    "/records/hand_wrench_m/force": tuple(f"F{a}" for a in _XYZ),
-    "/records/hand_wrench_m/torque": tuple(f"M{a}" for a in _XYZ),
-    "/records/x_m": _XYZ,
-    "/records/x_s": _XYZ,
-    "/records/target_m": _XYZ,
-    "/records/elbow_s": _XYZ,
-    "/records/eps_m": ("e1", "e2", "e3", "e4"),
-    "/records/eps_s": ("e1", "e2", "e3", "e4"),
 }
 
 

@@ -11,6 +11,7 @@ per joint (``/<side>/joints/<joint>``, see :func:`services.recorder.columns.join
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -19,9 +20,14 @@ import rerun as rr
 
 from services.recorder import paths
 
-__all__ = ["ArmScene", "JointSpec", "log_arm", "log_environment", "log_glyphs"]
+__all__ = ["ARM_COLOURS", "ArmScene", "JointSpec", "log_arm", "log_environment", "log_glyphs",
+           "paint_bare_visuals"]
 
 _MOVING = ("revolute", "continuous")
+#: Colour of the visuals that their URDF leaves without a material (the generated Kraft
+#: URDF has none: Rerun would draw it white on the viewer's white background).
+ARM_COLOURS: dict[str, tuple[int, int, int]] = {"master": (70, 110, 170), "slave": (150, 150, 160)}
+_GEOMETRY_ARCHETYPES = {"cylinder": rr.Cylinders3D, "box": rr.Boxes3D, "sphere": rr.Ellipsoids3D}
 
 
 @dataclass(frozen=True)
@@ -86,10 +92,39 @@ def log_arm(
             raise ValueError(f"joint_names: not in {urdf_path}: {missing}")
         joints = tuple(found)
     arm = ArmScene(side, tree, tuple(JointSpec.of(j) for j in joints))
+    paint_bare_visuals(rec, tree, urdf_path, ARM_COLOURS.get(side, (150, 150, 160)))
     rec.log(f"{space}/mount", rr.Transform3D(
         parent_frame=f"tf#{space}", child_frame=arm.root_frame), static=True)
     rec.log(space, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     return arm
+
+
+def paint_bare_visuals(rec: rr.RecordingStream, tree: rr.urdf.UrdfTree, urdf_path: str,
+                       colour: tuple[int, int, int]) -> int:
+    """Give every visual of ``urdf_path`` that has no ``<material>`` the colour ``colour``,
+    drawn solid (a static update of the entity Rerun's loader logged; its default is a
+    wireframe-like translucent white); returns how many."""
+    painted = 0
+    for link in ET.parse(urdf_path).getroot().iter("link"):
+        by_index = {p.rsplit("_", 1)[-1]: p for p in tree.get_visual_geometry_paths(
+            link.get("name"))}
+        for i, visual in enumerate(link.iter("visual")):
+            geometry = visual.find("geometry")
+            if visual.find("material") is not None or geometry is None or len(geometry) == 0:
+                continue
+            path = by_index.get(str(i))
+            shape = geometry[0].tag
+            if path is None:
+                continue
+            if shape == "mesh":
+                rec.log(path, rr.Asset3D.from_fields(albedo_factor=[*colour, 255]), static=True)
+            elif shape in _GEOMETRY_ARCHETYPES:
+                rec.log(path, _GEOMETRY_ARCHETYPES[shape].from_fields(
+                    colors=[colour], fill_mode="solid"), static=True)
+            else:
+                continue
+            painted += 1
+    return painted
 
 
 def _box(lo, hi) -> rr.Boxes3D:
@@ -115,12 +150,16 @@ def log_environment(rec: rr.RecordingStream, env) -> None:
 
 
 def log_glyphs(rec: rr.RecordingStream, master_tool_frame: str | None) -> None:
-    """Axes of both tool poses, the operator target's marker, the master tool's axes."""
-    rec.log(paths.TOOL_SLAVE, rr.TransformAxes3D(0.08), static=True)
-    rec.log(paths.TOOL_MASTER, rr.TransformAxes3D(0.05), static=True)
-    rec.log(paths.OPERATOR_TARGET,
-            rr.Points3D([[0.0, 0.0, 0.0]], radii=[0.008], colors=[(255, 80, 40)]),
-            static=True)
+    """Axes of both tool poses (the slave's labelled; the master's, mapped into the common
+    frame, smaller and blue), the operator target's marker, the master tool's axes."""
+    rec.log(paths.TOOL_SLAVE, rr.TransformAxes3D(0.08), rr.Points3D(
+        [[0.0, 0.0, 0.0]], radii=[0.004], colors=[(255, 127, 14)], labels=["slave tool"],
+        show_labels=True), static=True)
+    rec.log(paths.TOOL_MASTER, rr.TransformAxes3D(0.05), rr.Points3D(  # no label: it
+        [[0.0, 0.0, 0.0]], radii=[0.004], colors=[(31, 119, 180)]), static=True)  # overlaps
+    rec.log(paths.OPERATOR_TARGET, rr.Points3D(
+        [[0.0, 0.0, 0.0]], radii=[0.008], colors=[(255, 80, 40)],
+        labels=["operator's hand target"], show_labels=True), static=True)
     if master_tool_frame is not None:
         rec.log(f"{paths.MASTER}/tool_axes", rr.CoordinateFrame(master_tool_frame),
                 rr.TransformAxes3D(0.05), static=True)

@@ -27,6 +27,7 @@ from services.recorder import columns as cols
 from services.recorder import paths
 from services.recorder.rows import RowBatch, validate_rows
 from services.recorder.scene import ArmScene, log_arm, log_environment, log_glyphs
+from services.recorder.series import SERIES, loop_series
 from services.recorder.sinks import SinkConfig, open_sinks
 
 __all__ = ["RerunSink"]
@@ -64,6 +65,7 @@ class RerunSink:
         self._next_tick: int | None = None
         self._arms: dict[str, ArmScene] = {}
         self._last_state: dict[str, object] = {}
+        self._styled: set[str] = set()
         self._queue: queue.Queue = queue.Queue(maxsize=queue_size)
         self._worker = None
         if threaded:
@@ -113,10 +115,19 @@ class RerunSink:
 
     # ----------------------------------------------------------------- static content
     def _log_static_series(self) -> None:
-        for path, names in paths.FIELD_SERIES.items():
-            self.rec.log(path, rr.SeriesLines(names=list(names)), static=True)
-        self.rec.log(paths.FORCE_NORMS, rr.SeriesLines(
-            names=["|F_hand| (operator)", "α·s·|F_contact| (slave)"]), static=True)
+        for path, styled in SERIES.items():
+            self._log_series_style(path, styled)
+
+    def _style_once(self, path: str, *styled) -> None:
+        """Name and colour the series of an entity created at run time (first use only)."""
+        if path not in self._styled:
+            self._styled.add(path)
+            self._submit(self._log_series_style, path, styled)
+
+    def _log_series_style(self, path: str, styled) -> None:
+        names, colours = zip(*styled, strict=True)
+        self.rec.log(path, rr.SeriesLines(names=list(names), colors=list(colours)),
+                     static=True)
 
     def log_scene(
         self, master_urdf: str | None, slave_urdf: str | None, environment=None, *,
@@ -186,13 +197,15 @@ class RerunSink:
 
     def _log_batch(self, b: RowBatch) -> None:
         index = cols.time_columns(b.ticks, self.period_s, b.wall_ns)
-        batch = [*cols.record_columns(b.arrays, b.phase), *cols.pose_columns(b.arrays),
-                 *cols.derived_columns(b.arrays, self.force_scale)]
+        batch = [*cols.record_columns(b.arrays, b.phase), *cols.pose_columns(b.arrays)]
         for side, field in (("master", "q_m"), ("slave", "q_s")):
             if side in self._arms and field in b.arrays:
                 batch += cols.joint_columns(side, self._arms[side].joints, b.arrays[field])
         for path, columns in batch:
             self._send(path, index, columns)
+        for path, columns, rows in cols.derived_columns(b.arrays, self.force_scale):
+            self._send(path, cols.time_columns(b.ticks[rows], self.period_s, b.wall_ns[rows]),
+                       columns)
         self._log_states(b)
         self.rows_logged += b.n
 
@@ -223,8 +236,9 @@ class RerunSink:
             *rr.TextLog.columns(text=[f"{service}: {reason} × {count}"], level=["WARN"]),
             *rr.AnyValues.columns(service=[service], reason=[reason], count=[int(count)]),
         ])
-        self._submit(self._one, paths.rejection_path(service, reason), tick,
-                     rr.Scalars.columns(scalars=[float(count)]))
+        path = paths.rejection_path(service, reason)
+        self._style_once(path, (f"{service}: {reason} (messages)", (214, 39, 40)))
+        self._submit(self._one, path, tick, rr.Scalars.columns(scalars=[float(count)]))
 
     def log_loop_stats(self, name: str, ticks, period_ns=None, compute_ns=None) -> None:
         """Per-tick loop timing of loop ``name``: period and compute time (ns in, µs stored)."""
@@ -235,7 +249,9 @@ class RerunSink:
             us = np.asarray(ns, dtype=np.float64) / 1e3
             if us.shape != ticks.shape:
                 raise ValueError(f"{quantity[:-3]}_ns: shape {us.shape} != ticks {ticks.shape}")
-            self._submit(self._series, paths.loop_path(name, quantity), ticks, us)
+            path = paths.loop_path(name, quantity)
+            self._style_once(path, loop_series(name, quantity))
+            self._submit(self._series, path, ticks, us)
 
     def log_lyapunov(self, ticks, values) -> None:
         """Values of L (eq. 46) at ``ticks`` (``/stats/lyapunov``)."""
