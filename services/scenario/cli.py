@@ -73,14 +73,15 @@ def list_cmd(
     for name in library_names():
         sc = load_scenario(name)
         rows.append({"name": sc.name, "operator": sc.operator, "clock": sc.clock,
-                     "ticks": sc.max_ticks, "timeline": [e.kind for e in sc.timeline],
+                     "ticks": sc.max_ticks,
+                     "timeline": sorted({e.kind for e in sc.timeline}),
                      "assertions": len(sc.assertions), "description": sc.description})
     if as_json:
         typer.echo(json.dumps(rows, indent=2))
         return
     for r in rows:
-        typer.echo(f"{r['name']:<24} {r['operator']:<13} {r['clock']:<5} "
-                   f"{','.join(r['timeline']) or '-':<22} {r['description']}")
+        typer.echo(f"{r['name']:<29} {r['operator']:<13} {','.join(r['timeline']) or '-':<18} "
+                   f"{r['description']}")
 
 
 @scenario_app.command("show")
