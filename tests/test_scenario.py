@@ -121,3 +121,14 @@ def test_cli_list_and_show():
     assert out.exit_code == 0 and 'kind = "blackout"' in out.output
     out = runner.invoke(scenario_app, ["run", "no_such_scenario"])
     assert out.exit_code == 2
+
+
+def test_the_annotated_example_of_docs_faults_md_is_valid(tmp_path):
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).parent.parent / "docs" / "faults.md").read_text()
+    block = re.search(r"```toml\n(.*?)```", text, re.S).group(1)
+    sc = load_scenario(write(tmp_path, block, "cut_and_kill.toml"))
+    assert [e.label for e in sc.timeline] == ["cut", "cut_back", "jitter", "kill"]
+    assert sum(a.known_failure is not None for a in sc.assertions) == 1

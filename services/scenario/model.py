@@ -164,8 +164,11 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
-        lines = [f"{'.'.join(str(p) for p in e['loc']) or '(top)'}: {e['msg']}"
+        lines = [f"{'.'.join(str(p) for p in e['loc']) or 'scenario'}: {e['msg']}"
                  for e in exc.errors()]
         raise ScenarioError(f"{path.name}: invalid scenario:\n  " + "\n  ".join(lines)) from None
-    scenario.cell_config()  # config overrides are validated too
+    try:
+        scenario.cell_config()  # config overrides are validated too
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path.name}: {exc}") from None
     return scenario
