@@ -163,6 +163,19 @@ class Browser:
         raise BrowserError(f"timed out after {timeout_s} s waiting for {expression!r}"
                            + (f" (last error: {last})" if last else ""))
 
+    def wait_for_python(self, condition, timeout_s: float = 60.0, poll_s: float = 0.5):
+        """Call ``condition()`` (which may talk to the page) until it is truthy; its value.
+        Raises ``BrowserError`` on timeout or if the browser exits."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            value = condition()
+            if value:
+                return value
+            if self.proc.poll() is not None:
+                raise BrowserError(f"chromium exited (code {self.proc.returncode})")
+            time.sleep(poll_s)
+        raise BrowserError(f"timed out after {timeout_s} s waiting for {condition!r}")
+
     def screenshot(self, path: str | Path | None = None) -> bytes:
         """PNG of the page (also written to ``path`` if given)."""
         data = base64.b64decode(self.call("Page.captureScreenshot", {"format": "png"})["data"])
