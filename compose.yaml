@@ -9,7 +9,7 @@
 #
 #   docker compose up --build                      # lockstep demo, then the services exit
 #   TELEOP_CLOCK=realtime docker compose up        # wall-clock loops
-#   docker compose --profile recorder up           # + the recorder (Rerun)
+#   docker compose --profile recorder up           # + the recorder: ./recordings/teleop.rrd
 #   docker compose --profile impairment up         # + netem delay/loss on the router
 #   TELEOP_RECORDING_ID=run-42 docker compose up   # one recording id for every service
 name: teleop
@@ -21,7 +21,8 @@ x-teleop: &teleop
   volumes:
     - ./deploy:/deploy:ro
   environment: &teleop-env
-    TELEOP_RECORDING_ID: ${TELEOP_RECORDING_ID:-teleop-compose}
+    # One recording id for every process of the run (config field recorder.recording_id).
+    TELEOP__RECORDER__RECORDING_ID: ${TELEOP_RECORDING_ID:-teleop-compose}
     TELEOP__RUN__CLOCK: ${TELEOP_CLOCK:-sim}
 
 services:

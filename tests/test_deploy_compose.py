@@ -28,13 +28,13 @@ from typer.testing import CliRunner
 from services.cli import app
 from services.config import load_config
 from services.deploy.netns import Hosts, netns_unavailable
-from services.procs import SERVICES
+from services.procs import EXTRA_SERVICES, SERVICES
 
 ROOT = Path(__file__).resolve().parents[1]
 COMPOSE = ROOT / "compose.yaml"
-#: ``teleop run NAME``: the four services, the router (services.router.main) and the
-#: recorder (its service process is optional in compose: profile "recorder").
-RUN_NAMES = (*SERVICES, "router", "recorder")
+#: ``teleop run NAME``: the four services, the recorder (optional in compose: profile
+#: "recorder") and the router (services.router.main).
+RUN_NAMES = (*SERVICES, *EXTRA_SERVICES, "router")
 
 jsonschema = pytest.importorskip("jsonschema")
 pytest.importorskip("check_jsonschema")
@@ -139,6 +139,8 @@ def test_every_mounted_config_loads_and_points_at_a_reachable_router():
             assert nets & set(services[host]["networks"]), f"{name} cannot reach {host}"
         expected = "router" if name.endswith("router") else "client"
         assert cfg.transport.mode == expected, name
+        # Only the recorder records; the loops then do not wait for it before tick 0.
+        assert cfg.recorder.sinks.any == (name == "recorder"), name
     assert len({(c.transport.prefix, c.transport.cell, c.cell) for c in configs.values()}) == 1
 
 
@@ -154,8 +156,14 @@ def test_optional_services_have_profiles_and_everyone_shares_one_recording_id():
     doc = load_compose()
     profiled = {n for n, s in doc["services"].items() if s.get("profiles")}
     assert profiled == {"recorder", "impairment"}
-    ids = {service_env(s).get("TELEOP_RECORDING_ID") for s in teleop_services(doc).values()}
+    services = teleop_services(doc)
+    ids = {service_env(s).get("TELEOP__RECORDER__RECORDING_ID") for s in services.values()}
     assert len(ids) == 1 and None not in ids
+    loaded = set()
+    for svc in services.values():
+        path = host_path(svc, svc["command"][svc["command"].index("--config") + 1])
+        loaded.add(load_config(path, environ=service_env(svc)).recorder.recording_id)
+    assert loaded == ids
     impairment = doc["services"]["impairment"]
     assert impairment["network_mode"] == "service:router"
     assert host_path(impairment, impairment["entrypoint"][1]).is_file()

@@ -23,6 +23,7 @@ import pytest
 from services.config import load_config
 from services.deploy.launch import wait_all
 from services.deploy.netns import Hosts, netns_unavailable
+from services.deploy.topology import LOCKSTEP_OVERRIDES
 from services.deploy.twosites import TwoSites
 from services.local import run_reference
 from services.summary import build_summary
@@ -37,6 +38,7 @@ if _REASON:
 
 def config(**overrides):
     return load_config(overrides={"transport.prefix": f"test-{uuid.uuid4().hex[:10]}",
+                                  "transport.json5_overrides": LOCKSTEP_OVERRIDES,
                                   **overrides})
 
 
@@ -102,7 +104,7 @@ def test_router_outage_sends_both_sides_safe_and_they_reengage(tmp_path):
     # Telemetry of both sites arrived through the outage (the collectors reach each site).
     end = back + 400
     for service in ("master-hw", "master", "slave", "slave-hw"):
-        assert col._assembler.filled[service][:end].all(), service
+        assert col.filled(service, end), service
     # The watchdog, not Zenoh, decided: exactly stale_ticks + 1 without a fresh peer pose.
     assert rec["age_s"][t_hold] == stale + 1 and rec["age_m"][t_fade] == stale + 1
     assert rec["state_s"][t_hold] == SafetyState.HOLD

@@ -13,6 +13,7 @@ cell's records from its telemetry.
 from __future__ import annotations
 
 import tempfile
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -47,6 +48,8 @@ class CellResult:
     finals: dict[str, dict]
     complete: bool
     exit_codes: dict[str, int]
+    #: Fraction of the run's ticks each service reported (realtime controllers may skip).
+    coverage: dict[str, float] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -86,8 +89,13 @@ def run_cells(
     timeout_s: float = 600.0,
     echo: Callable[[str], None] | None = None,
     services: tuple[str, ...] = SERVICES_OF_CELL,
+    monitor: Callable[[dict[str, Proc], dict[str, Collector]], None] | None = None,
 ) -> CellsRun:
-    """Run ``n_cells`` copies of ``config``'s cell through one router; see the module doc."""
+    """Run ``n_cells`` copies of ``config``'s cell through one router; see the module doc.
+
+    ``monitor(procs, collectors)`` (benchmarks) runs in a thread once every process is
+    started; ``procs`` has the router under ``"router"`` and ``"<cell>/<service>"``.
+    """
     configs = {name: for_cell(config, name) for name in cell_names(n_cells)}
     procs: dict[str, Proc] = {}
     collectors = {name: Collector(cfg) for name, cfg in configs.items()}
@@ -106,6 +114,9 @@ def run_cells(
                     for service in services:
                         key = f"{name}/{service}"
                         procs[key] = spawn(key, service_argv(service, path), echo=echo)
+                if monitor is not None:
+                    threading.Thread(target=monitor, args=({"router": router, **procs},
+                                                           collectors), daemon=True).start()
                 finished = wait_all(list(procs.values()), timeout_s)
                 codes = stop_all(list(procs.values()))
                 for collector in collectors.values():
@@ -115,7 +126,7 @@ def run_cells(
             router_exit = router.stop()
     cells = {
         name: CellResult(name, col.records(), col.finals, col.complete(),
-                         {s: codes[f"{name}/{s}"] for s in services})
+                         {s: codes[f"{name}/{s}"] for s in services}, col.coverage())
         for name, col in collectors.items()
     }
     logs = {p.name: p.lines for p in [router, *procs.values()]}

@@ -95,6 +95,16 @@ class Collector:
         with self._cond:
             return self._assembler.complete()
 
+    def coverage(self) -> dict[str, float]:
+        """Fraction of the run's ticks received from each service."""
+        with self._cond:
+            return {s: float(f.mean()) for s, f in self._assembler.filled.items()}
+
+    def filled(self, service: str, stop: int) -> bool:
+        """Every tick below ``stop`` received from ``service``."""
+        with self._cond:
+            return bool(self._assembler.filled[service][:stop].all())
+
     @property
     def finals(self) -> dict[str, dict]:
         with self._cond:

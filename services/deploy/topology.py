@@ -26,6 +26,7 @@ from services.config import CellConfig
 
 __all__ = [
     "CLIENT_OVERRIDES",
+    "LOCKSTEP_OVERRIDES",
     "ROUTER_OVERRIDES",
     "client_of",
     "for_cell",
@@ -42,6 +43,15 @@ RETRY: dict[str, Any] = {
 CLIENT_OVERRIDES: dict[str, Any] = {"connect/timeout_ms": 30000, "connect/retry": RETRY}
 #: A router connecting to another one keeps retrying in the background anyway.
 ROUTER_OVERRIDES: dict[str, Any] = {"connect/retry": RETRY}
+#: Lockstep runs that must equal the reference bit for bit on a loaded machine: with
+#: congestion control DROP, a put into a full queue waits only 1 ms (zenoh's default) before
+#: the message is dropped. A controller that then receives the peer's *next* pose proceeds
+#: with an older one (measured: 1 in ~5 two-cell runs at load 10-20 on 2 cores, age off by
+#: one at a single tick; 0 in 12 with this override). Waiting up to 200 ms instead removes
+#: that loss; not for realtime runs, where a frozen subscriber could then hold a put 200 ms.
+LOCKSTEP_OVERRIDES: dict[str, Any] = {
+    "transport/link/tx/queue/congestion_control/drop/wait_before_drop": 200_000,
+}
 
 
 def _with_transport(config: CellConfig, **fields) -> CellConfig:

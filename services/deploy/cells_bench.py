@@ -1,0 +1,168 @@
+"""Benchmark: N cells through one router on this machine, realtime clock.
+
+``python -m services.deploy.cells_bench [--quick] [--json] [--cells 1 2 4 8] [--rate HZ]``
+
+For each N the cells run the free-space scenario in realtime at ``rate_hz`` (default
+``1000 / N``: the same total tick rate for every N), for ``seconds`` of run time. The sites'
+control period follows the rate (the config requires it), so a slower rate also means more
+physics substeps per tick and a coarser control loop (at 125 Hz the slave's torques saturate:
+the gains are tuned for 1 kHz; this measures cost, not control quality). Reported:
+
+* the hardware loops' period p99 and period-error p99 (µs; the hw loops are the paced ones)
+  and their deadline misses (a period longer than 1.5 × the nominal one), from the loops'
+  own statistics (``finals[service]["loop"]``);
+* CPU per cell (cores: CPU seconds of the cell's four processes per wall second) and of the
+  router, sampled from ``/proc/<pid>/stat`` between tick 200 and 200 ticks before the end,
+  so that start-up (imports, URDF loading) is not counted;
+* ``cpu_per_tick_us``: CPU microseconds a cell spends per tick (cost vs rate).
+
+``run(quick) -> dict`` returns ``{"points": [...], "machine": ...}``; ``--quick`` runs N = 1, 2
+for a short time. Never run in the test suite except as a tiny smoke run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+import uuid
+
+import numpy as np
+
+from services.config import load_config
+from services.deploy.cells import run_cells
+from services.deploy.collect import SERVICES_OF_CELL
+
+__all__ = ["cpu_seconds", "main", "run", "run_point"]
+
+TICKS_HZ = os.sysconf("SC_CLK_TCK")
+MARGIN_TICKS = 200
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time of process ``pid`` (None if it is gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / TICKS_HZ
+
+
+class _CpuWindow:
+    """CPU of every process between two progress marks of the cells' telemetry."""
+
+    def __init__(self, n_ticks: int) -> None:
+        self.n_ticks = n_ticks
+        self.cpu: dict[str, float] = {}
+        self.wall_s = 0.0
+
+    def __call__(self, procs, collectors) -> None:
+        start, stop = MARGIN_TICKS, self.n_ticks - MARGIN_TICKS
+        if stop <= start:
+            return
+        for col in collectors.values():
+            if not col.wait_progress("slave-hw", start, 120):
+                return
+        t0, c0 = time.monotonic(), {k: cpu_seconds(p.pid) for k, p in procs.items()}
+        for col in collectors.values():
+            if not col.wait_progress("slave-hw", stop, 600):
+                return
+        t1, c1 = time.monotonic(), {k: cpu_seconds(p.pid) for k, p in procs.items()}
+        self.wall_s = t1 - t0
+        self.cpu = {k: (c1[k] - c0[k]) / self.wall_s for k in procs
+                    if c0[k] is not None and c1[k] is not None}
+
+
+def _loop(finals: dict, service: str, key: str):
+    return (finals.get(service, {}).get("loop") or {}).get(key)
+
+
+def run_point(n_cells: int, rate_hz: float, seconds: float = 5.0) -> dict:
+    """One benchmark point: ``n_cells`` cells at ``rate_hz`` for ``seconds`` of run."""
+    ticks = max(int(rate_hz * seconds), 2 * MARGIN_TICKS + 100)
+    period = 1.0 / rate_hz  # the sites' control period must match the rate (config check)
+    cfg = load_config(overrides={
+        "run.clock": "realtime", "run.rate_hz": float(rate_hz), "run.max_ticks": ticks,
+        "run.scenario": "free_space", "transport.prefix": f"bench-{uuid.uuid4().hex[:8]}",
+        "master_site.physics.control_period_s": period,
+        "slave_site.physics.control_period_s": period,
+    })
+    window = _CpuWindow(ticks)
+    result = run_cells(cfg, n_cells, monitor=window)
+    hw = [(c.finals, s) for c in result.cells.values() for s in ("master-hw", "slave-hw")]
+    p99 = [v for f, s in hw if (v := _loop(f, s, "period_p99_us")) is not None]
+    err = [v for f, s in hw if (v := _loop(f, s, "period_error_p99_us")) is not None]
+    misses = sum(_loop(f, s, "deadline_misses") or 0 for f, s in hw)
+    loops = sum(_loop(f, s, "ticks") or 0 for f, s in hw)
+    per_cell = [sum(v for k, v in window.cpu.items() if k.startswith(f"{name}/"))
+                for name in result.cells]
+    cpu_cell = float(np.mean(per_cell)) if window.cpu else None
+    by_service = {s: float(np.mean([v for k, v in window.cpu.items() if k.endswith(f"/{s}")]))
+                  for s in SERVICES_OF_CELL} if window.cpu else {}
+    # Ticks every service reported (a realtime controller skips ticks it cannot keep up with).
+    done = [min(c.coverage.values()) for c in result.cells.values() if c.coverage]
+    return {
+        "n_cells": n_cells,
+        "rate_hz": float(rate_hz),
+        "ticks": ticks,
+        "ok": result.finished and all(code == 0 for c in result.cells.values()
+                                      for code in c.exit_codes.values()),
+        "rows_complete_pct": 100.0 * min(done) if done else None,
+        "hw_period_p99_us": max(p99) if p99 else None,
+        "hw_period_error_p99_us": max(err) if err else None,
+        "deadline_miss_pct": 100.0 * misses / loops if loops else None,
+        "cpu_per_cell_cores": cpu_cell,
+        "router_cpu_cores": window.cpu.get("router"),
+        "total_cpu_cores": sum(window.cpu.values()) if window.cpu else None,
+        "cpu_per_tick_us": cpu_cell / rate_hz * 1e6 if cpu_cell is not None else None,
+        "cpu_by_service_cores": by_service,
+        "wall_s": result.wall_s,
+    }
+
+
+def run(quick: bool = False, cells=None, rate_hz: float | None = None,
+        seconds: float | None = None) -> dict:
+    """The benchmark table; ``quick``: N = 1, 2 for 2 s each."""
+    cells = cells or ((1, 2) if quick else (1, 2, 4, 8))
+    seconds = seconds or (2.0 if quick else 6.0)
+    points = [run_point(n, rate_hz or 1000.0 / n, seconds) for n in cells]
+    return {"points": points, "machine": {"cpus": os.cpu_count()}}
+
+
+COLUMNS = (("n_cells", "N", "{:d}"), ("rate_hz", "rate Hz", "{:.0f}"),
+           ("hw_period_p99_us", "period p99 µs", "{:.0f}"),
+           ("hw_period_error_p99_us", "error p99 µs", "{:.0f}"),
+           ("deadline_miss_pct", "misses %", "{:.2f}"),
+           ("cpu_per_cell_cores", "CPU/cell cores", "{:.2f}"),
+           ("cpu_per_tick_us", "CPU/tick µs", "{:.0f}"),
+           ("router_cpu_cores", "router cores", "{:.3f}"),
+           ("total_cpu_cores", "total cores", "{:.2f}"), ("ok", "complete", "{}"))
+
+
+def table(result: dict) -> str:
+    """Markdown table of :func:`run`'s points."""
+    head = "| " + " | ".join(c[1] for c in COLUMNS) + " |"
+    rule = "|" + "---|" * len(COLUMNS)
+    rows = ["| " + " | ".join("-" if p[k] is None else fmt.format(p[k]) for k, _, fmt in COLUMNS)
+            + " |" for p in result["points"]]
+    return "\n".join([head, rule, *rows])
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m services.deploy.cells_bench")
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--cells", type=int, nargs="+", default=None)
+    parser.add_argument("--rate", type=float, default=None, help="Hz for every N")
+    parser.add_argument("--seconds", type=float, default=None)
+    args = parser.parse_args(argv)
+    result = run(args.quick, args.cells, args.rate, args.seconds)
+    print(json.dumps(result, indent=1) if args.json else table(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
