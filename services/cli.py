@@ -203,9 +203,11 @@ def run_one(
 
 def _mount_extensions() -> None:
     from dashboards.cli import register
+    from services.scenario.cli import scenario_app
     from services.security.cli import acl_app, certs_app
 
     register(app)
+    app.add_typer(scenario_app, name="scenario")
     app.add_typer(certs_app, name="certs")
     app.add_typer(acl_app, name="acl")
 

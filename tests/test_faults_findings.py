@@ -1,4 +1,4 @@
-"""Weaknesses the fault-injection layer found in the current system, pinned as strict xfails.
+"""Weaknesses the fault-injection layer found, pinned as tests (strict xfails while open).
 
 Each test states the behaviour a user would expect; it fails today. When the system is
 fixed the test passes, pytest reports XPASS as a failure (strict), and the marker goes.
@@ -7,7 +7,6 @@ fixed the test passes, pytest reports XPASS as a failure (strict), and the marke
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from teleop_core.messages import (
     PeerPose,
@@ -28,9 +27,10 @@ def pose(tick: int) -> bytes:
     ))
 
 
-@pytest.mark.xfail(strict=True, reason="no checksum, and the filter trusts stamp_ns: one bit "
-                   "flip in a stamp's high bits makes every later message 'out_of_order'")
 def test_one_flipped_stamp_bit_does_not_cut_the_stream_for_good():
+    """Found by the fault layer: the filter trusted stamp_ns, so one bit flip in a stamp's high
+    bits made every later message 'out_of_order'. An implausible stamp jump is now rejected
+    (out_of_range) without being remembered."""
     f, counters = StreamFilter(expected_type=PeerPose), RejectionCounters()
     assert receive(pose(1), f, counters) is not None
     corrupted = bytearray(pose(2))
@@ -38,3 +38,10 @@ def test_one_flipped_stamp_bit_does_not_cut_the_stream_for_good():
     receive(bytes(corrupted), f, counters)
     later = [receive(pose(t), f, counters) is not None for t in range(3, 100)]
     assert sum(later) >= 90, counters
+
+
+def test_lost_marker_of_the_channels_matches_the_controllers():
+    from services.faults import LOST
+    from services.procs.control import LOST_TICKS
+
+    assert LOST == LOST_TICKS

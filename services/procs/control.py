@@ -57,9 +57,10 @@ class _PeerBuffer:
                 if self.counters is not None:
                     self.counters.add("stale")
                 continue
-            self._pending.append(item)
             self.newest_tick = max(self.newest_tick, tick)
             self.lagging = False
+            if item[2] < LOST_TICKS:  # a lost message only tells that the peer moved on
+                self._pending.append(item)
 
     def at(self, tick: int):
         """Newest sample visible at ``tick``: its tick plus its channel delay ≤ ``tick``."""
@@ -74,12 +75,14 @@ class _PeerBuffer:
         return self.latest
 
     def has(self, tick: int) -> bool:
-        return any(item[1].tick >= tick for item in self._pending) or (
-            self.latest is not None and self.latest[1].tick >= tick
-        )
+        """Something of tick ≥ ``tick`` arrived (delivered, delayed or lost)."""
+        return self.newest_tick >= tick
 
 
 RESEND_S = 0.05  # see services.procs.hw.RESEND_S
+#: A channel delivers a lost message with this many extra ticks (never visible): in
+#: lockstep the receiver must still learn that the peer has moved past that tick.
+LOST_TICKS = 1 << 40
 
 
 class _Resender:
@@ -101,7 +104,10 @@ class _Resender:
 
 
 def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool, resender: _Resender):
-    deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
+    """The joint state of ``tick`` (lockstep) or the newest one; ``None`` once this site's
+    hardware is gone. A late (frozen) hardware is waited for, with a warning: without its
+    state there is nothing to control, and its own watchdog keeps the arm safe."""
+    warn_at = time.monotonic() + rt.config.run.lockstep_timeout_s
     while not rt.stop.is_set():
         if lockstep:
             resender.maybe()
@@ -109,8 +115,11 @@ def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool, resender: _Resen
         if item is not None and (not lockstep or item[1].tick >= tick):
             return item[1]
         if item is None:
-            if not rt.alive(hw_name) or time.monotonic() > deadline:
+            if not rt.alive(hw_name):
                 return None
+            if time.monotonic() > warn_at:
+                log.warning("%s: no joint state of tick %d from %s yet", rt.name, tick, hw_name)
+                warn_at = time.monotonic() + rt.config.run.lockstep_timeout_s
             inbox.box.wait(0.05)
     return None
 

@@ -43,7 +43,7 @@ class FilterResult:
 
 
 ACCEPTED = FilterResult(True)
-_REJECT = {reason: FilterResult(False, reason) for reason in FILTER_REASONS}
+_REJECT = {reason: FilterResult(False, reason) for reason in (*FILTER_REASONS, "out_of_range")}
 
 
 class StreamFilter:
@@ -63,6 +63,7 @@ class StreamFilter:
         max_age_ns: int | None = None,
         replay_window: int = 64,
         accept_restarts: bool = True,
+        max_stamp_jump_ns: int = 3600 * 10**9,
     ) -> None:
         if max_age_ticks is not None and max_age_ticks < 0:
             raise ValueError(f"max_age_ticks: must be >= 0, got {max_age_ticks}")
@@ -76,6 +77,10 @@ class StreamFilter:
         self.max_age_ns = max_age_ns
         self.replay_window = replay_window
         self.accept_restarts = accept_restarts
+        #: A stamp further than this ahead of the last accepted one is implausible (a
+        #: corrupted high bit): rejected as ``out_of_range`` and never remembered, so that
+        #: one bad message cannot make every later one look "older" (out_of_order).
+        self.max_stamp_jump_ns = max_stamp_jump_ns
         self._window_mask = (1 << replay_window) - 1
         self.accepted = 0
         self.restarts = 0
@@ -98,6 +103,8 @@ class StreamFilter:
         """
         if self.sender_id is not None and msg.sender_id != self.sender_id:
             return _REJECT["wrong_sender"]
+        if self.last_stamp_ns >= 0 and msg.stamp_ns - self.last_stamp_ns > self.max_stamp_jump_ns:
+            return _REJECT["out_of_range"]
         verdict = self._check_seq(msg)
         if verdict is not None:
             return verdict
