@@ -3,6 +3,7 @@ typer app with :func:`register` (imports are lazy: ``teleop --help`` stays fast)
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 from typing import Annotated
 
@@ -28,7 +29,9 @@ def replay_command(
     except FileNotFoundError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
-    raise typer.Exit(proc.returncode or 0)
+    code = proc.returncode or 0
+    # Ended by the Ctrl-C / SIGTERM that stopped us: a requested stop, not a failure.
+    raise typer.Exit(0 if code in (-signal.SIGINT, -signal.SIGTERM) else code)
 
 
 def report_command(

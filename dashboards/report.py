@@ -11,7 +11,9 @@ when recorded) and ``report.md`` / ``report.html`` embedding them.
 
 from __future__ import annotations
 
+import signal
 import subprocess
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -114,8 +116,8 @@ def replay(
     """Open ``file`` in the native viewer, or (``web``) serve it with the web viewer bundled in
     rerun-sdk on ``http://127.0.0.1:web_port`` (loopback only; no browser is opened).
 
-    With ``wait`` (the CLI), blocks until the viewer or server exits (Ctrl-C ends it);
-    otherwise returns the running process, which the caller must end."""
+    With ``wait`` (the CLI), blocks until the viewer or server exits (Ctrl-C or SIGTERM
+    ends it); otherwise returns the running process, which the caller must end."""
     file = Path(file)
     if not file.is_file():
         raise FileNotFoundError(f"file: {file} does not exist")
@@ -126,9 +128,30 @@ def replay(
     else:
         proc = subprocess.Popen([rerun_executable(), str(file)], stdin=subprocess.DEVNULL)
     if wait:
-        try:
-            proc.wait()
-        except KeyboardInterrupt:
-            proc.terminate()
-            proc.wait(10)
+        _wait_then_end(proc)
     return proc
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def _wait_then_end(proc: subprocess.Popen) -> None:
+    """Wait for the viewer or server; Ctrl-C or SIGTERM to us ends it too (the default
+    SIGTERM action would leave the ``rerun`` child serving, orphaned)."""
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _interrupt) if main else None
+    try:
+        proc.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if main:
+            signal.signal(signal.SIGTERM, previous)
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(10)

@@ -4,7 +4,10 @@ PNGs and pages from the recording alone, replay serves the file on loopback, CLI
 from __future__ import annotations
 
 import json
+import signal
 import socket
+import subprocess
+import sys
 import urllib.request
 
 import pytest
@@ -97,6 +100,29 @@ def test_replay_web_serves_the_recording_on_loopback(run_dir):
         proc.terminate()
         proc.wait(10)
     with pytest.raises(ConnectionRefusedError):  # the server itself ended, not a wrapper
+        socket.create_connection(("127.0.0.1", port), timeout=5)
+
+
+def test_sigterm_to_teleop_replay_ends_its_web_server(run_dir):
+    _, _, out = run_dir
+    port = _free_port()
+    cli = subprocess.Popen(
+        [sys.executable, "-c", "from services.cli import app; app()", "replay",
+         str(out / "recording.rrd"), "--web", "--web-port", str(port),
+         "--grpc-port", str(_free_port())],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        for line in cli.stdout:  # blocks until the server says it serves
+            if line.startswith("web viewer:"):
+                break
+        socket.create_connection(("127.0.0.1", port), timeout=5).close()
+        cli.send_signal(signal.SIGTERM)
+        assert cli.wait(20) == 0
+    finally:
+        if cli.poll() is None:
+            cli.kill()
+            cli.wait(10)
+    with pytest.raises(ConnectionRefusedError):  # the rerun child did not outlive us
         socket.create_connection(("127.0.0.1", port), timeout=5)
 
 

@@ -26,7 +26,8 @@ LOOP_KEYS = ("period_p50_us", "period_p99_us", "deadline_misses", "compute_p50_u
 
 
 def run_once(ticks: int, scenario: str, rrd: Path | None) -> dict:
-    """One realtime run; ``{service: final dict}`` plus ``"_wall_s"`` and ``"_ok"``."""
+    """One realtime run; ``{service: final dict}`` plus ``"_wall_s"``, ``"_ok"``,
+    ``"_complete"`` and ``"_exit_codes"``."""
     from services.config import load_config
     from services.orchestrator import run_cell
 
@@ -40,6 +41,8 @@ def run_once(ticks: int, scenario: str, rrd: Path | None) -> dict:
     out = {name: dict(final) for name, final in run.finals.items()}
     out["_wall_s"] = run.wall_s
     out["_ok"] = run.ok
+    out["_complete"] = run.complete
+    out["_exit_codes"] = dict(run.exit_codes)
     return out
 
 
