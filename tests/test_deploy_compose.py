@@ -51,7 +51,8 @@ def compose_schema() -> dict:
 
 
 def schema_errors(doc: dict) -> list[str]:
-    validator = jsonschema.Draft202012Validator(compose_schema())
+    schema = compose_schema()
+    validator = jsonschema.validators.validator_for(schema)(schema)
     return [f"{'/'.join(map(str, e.absolute_path))}: {e.message}"
             for e in validator.iter_errors(doc)]
 

@@ -15,6 +15,8 @@ Skipped when namespaces cannot be made here (not root, no iproute2).
 
 from __future__ import annotations
 
+import signal
+import subprocess
 import uuid
 
 import numpy as np
@@ -121,3 +123,19 @@ def test_router_outage_sends_both_sides_safe_and_they_reengage(tmp_path):
     assert moves.max() * 1e3 < 1.0
     assert rec["state_s"][end - 1] == SafetyState.ENGAGED
     assert rec["state_m"][end - 1] == SafetyState.ENGAGED
+
+
+def test_hosts_and_their_processes_are_removed_even_when_a_run_fails():
+    with pytest.raises(RuntimeError, match="boom"), Hosts() as hosts:
+        a, b = hosts.add("fa"), hosts.add("fb")
+        addr_a, addr_b = hosts.link(a, b)
+        assert (addr_a, addr_b) == ("10.213.1.1", "10.213.1.2")
+        sleeper = subprocess.Popen([*hosts.exec_prefix(b), "sh", "-c", "echo up; exec sleep 60"],
+                                   stdout=subprocess.PIPE, text=True)
+        assert sleeper.stdout.readline() == "up\n"  # running on host b now
+        assert sleeper.pid in hosts.pids(b)
+        raise RuntimeError("boom")
+    assert sleeper.wait(timeout=10) == -signal.SIGKILL
+    listed = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
+    assert hosts.tag not in listed
+

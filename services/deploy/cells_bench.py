@@ -124,12 +124,15 @@ def run_point(n_cells: int, rate_hz: float, seconds: float = 5.0) -> dict:
 
 
 def run(quick: bool = False, cells=None, rate_hz: float | None = None,
-        seconds: float | None = None) -> dict:
-    """The benchmark table; ``quick``: N = 1, 2 for 2 s each."""
+        seconds: float | None = None, total_hz: float = 1000.0) -> dict:
+    """The benchmark table; ``quick``: N = 1, 2 for 2 s each. Each N runs at ``rate_hz``,
+    else at ``total_hz / N`` (the same total tick rate for every N)."""
     cells = cells or ((1, 2) if quick else (1, 2, 4, 8))
     seconds = seconds or (2.0 if quick else 6.0)
-    points = [run_point(n, rate_hz or 1000.0 / n, seconds) for n in cells]
-    return {"points": points, "machine": {"cpus": os.cpu_count()}}
+    load = os.getloadavg()[0]
+    points = [run_point(n, rate_hz or total_hz / n, seconds) for n in cells]
+    return {"points": points, "machine": {"cpus": os.cpu_count(), "load_before": load,
+                                          "load_after": os.getloadavg()[0]}}
 
 
 COLUMNS = (("n_cells", "N", "{:d}"), ("rate_hz", "rate Hz", "{:.0f}"),
@@ -139,7 +142,8 @@ COLUMNS = (("n_cells", "N", "{:d}"), ("rate_hz", "rate Hz", "{:.0f}"),
            ("cpu_per_cell_cores", "CPU/cell cores", "{:.2f}"),
            ("cpu_per_tick_us", "CPU/tick µs", "{:.0f}"),
            ("router_cpu_cores", "router cores", "{:.3f}"),
-           ("total_cpu_cores", "total cores", "{:.2f}"), ("ok", "complete", "{}"))
+           ("total_cpu_cores", "total cores", "{:.2f}"),
+           ("rows_complete_pct", "ticks reported %", "{:.1f}"), ("ok", "exit 0", "{}"))
 
 
 def table(result: dict) -> str:
@@ -157,9 +161,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--cells", type=int, nargs="+", default=None)
     parser.add_argument("--rate", type=float, default=None, help="Hz for every N")
+    parser.add_argument("--total", type=float, default=1000.0,
+                        help="without --rate: each N runs at TOTAL / N Hz (default 1000)")
     parser.add_argument("--seconds", type=float, default=None)
     args = parser.parse_args(argv)
-    result = run(args.quick, args.cells, args.rate, args.seconds)
+    result = run(args.quick, args.cells, args.rate, args.seconds, args.total)
     print(json.dumps(result, indent=1) if args.json else table(result))
     return 0
 

@@ -14,7 +14,9 @@ right to create namespaces (root); :func:`netns_unavailable` says why not.
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import subprocess
 import uuid
 
@@ -84,9 +86,16 @@ class Hosts:
         return [int(p) for p in out.stdout.split()]
 
     def close(self) -> None:
-        """Delete every namespace made here (their veth ends go with them)."""
+        """Delete every namespace made here (their veth ends go with them). A process still
+        running in one (only this run's: the namespace was made here) is killed first, or
+        it would keep the namespace's network alive after its name is gone."""
         errors = []
         for ns in reversed(self.namespaces):
+            for pid in self.pids(ns):
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
             try:
                 _ip("netns", "del", ns)
             except (RuntimeError, subprocess.TimeoutExpired) as exc:
