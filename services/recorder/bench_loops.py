@@ -22,7 +22,7 @@ import numpy as np
 
 __all__ = ["LOOP_KEYS", "main", "medians", "run_once"]
 
-LOOP_KEYS = ("period_p50_us", "period_p99_us", "deadline_misses", "compute_p50_us")
+LOOP_KEYS = ("ticks", "period_p50_us", "period_p99_us", "deadline_misses", "compute_p50_us")
 
 
 def run_once(ticks: int, scenario: str, rrd: Path | None) -> dict:
@@ -66,9 +66,9 @@ def medians(runs: list[dict]) -> dict[str, dict[str, float | None]]:
 
 
 def _table(title: str, figures: dict[str, dict[str, float | None]]) -> str:
-    lines = [title, f"  {'service':10s} " + " ".join(f"{k:>16s}" for k in LOOP_KEYS)]
+    lines = [title, f"  {'service':10s} " + " ".join(f"{k:>15s}" for k in LOOP_KEYS)]
     for service, f in figures.items():
-        cells = " ".join(f"{'-' if f.get(k) is None else format(f[k], '.0f'):>16s}"
+        cells = " ".join(f"{'-' if f.get(k) is None else format(f[k], '.0f'):>15s}"
                          for k in LOOP_KEYS)
         extra = "".join(f"  {k}={f[k]:.0f}" for k in ("recorded_ticks", "gaps") if k in f)
         lines.append(f"  {service:10s} {cells}{extra}")
