@@ -9,11 +9,13 @@ import urllib.request
 
 import numpy as np
 import pytest
+from rerun.chunk import RrdReader
 
 from dashboards.readback import load_recording
-from services.recorder import RerunSink, SinkConfig
+from services.recorder import RerunSink, SinkConfig, paths
 from services.recorder.sinks import SinkProcesses
 from services.records import Records
+from teleop_core.messages import SafetyState
 
 
 def _rows(start: int, n: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -109,6 +111,31 @@ def test_transitions_rejections_and_loop_stats_round_trip(tmp_path):
     np.testing.assert_array_equal(r.loops["master"]["period_us"][1], np.full(30, 1000.0))
     np.testing.assert_array_equal(r.loops["master"]["compute_us"][1], np.arange(30.0))
     np.testing.assert_array_equal(r.lyapunov[1], [3.0, 2.0, 1.0])
+    names = _series_names(tmp_path / "g.rrd")
+    assert names[paths.rejection_path("slave", "stale")] == ["slave: stale (messages)"]
+    assert names[paths.loop_path("master", "period_us")] == ["master period (µs)"]
+
+
+def _series_names(rrd) -> dict[str, list[str]]:
+    out = {}
+    for chunk in RrdReader(rrd).stream().collect().stream():
+        batch = chunk.to_record_batch()
+        if chunk.is_static and "SeriesLines:names" in batch.schema.names:
+            out[chunk.entity_path] = batch.column("SeriesLines:names").to_pylist()[0]
+    return out
+
+
+def test_error_plots_skip_ticks_that_are_not_engaged(tmp_path):
+    arrays, phase = _rows(0, 20)
+    arrays["state_m"][:] = arrays["state_s"][:] = int(SafetyState.ENGAGED)
+    arrays["gain_m"][:] = arrays["gain_s"][:] = 1.0
+    arrays["gain_s"][:5] = 0.5  # ramping in: not engaged at full gain
+    sink = _sink(tmp_path, threaded=False)
+    sink.log_rows(arrays, phase, 0)
+    sink.close()
+    rows = load_recording(tmp_path / "g.rrd").rows
+    assert rows[paths.POSITION_ERROR] == rows[paths.ORIENTATION_ANGLE] == 15
+    assert rows[paths.FORCE_NORMS] == 20
 
 
 def _free_port() -> int:
