@@ -153,12 +153,12 @@ def log_glyphs(rec: rr.RecordingStream, master_tool_frame: str | None) -> None:
     """Axes of both tool poses (the slave's labelled; the master's, mapped into the common
     frame, smaller and blue), the operator target's marker, the master tool's axes."""
     rec.log(paths.TOOL_SLAVE, rr.TransformAxes3D(0.08), rr.Points3D(
-        [[0.0, 0.0, 0.0]], radii=[0.004], colors=[(255, 127, 14)], labels=["slave tool"],
+        [[0.0, 0.0, 0.0]], radii=[0.004], colors=[(200, 90, 0)], labels=["slave tool"],
         show_labels=True), static=True)
     rec.log(paths.TOOL_MASTER, rr.TransformAxes3D(0.05), rr.Points3D(  # no label: it
         [[0.0, 0.0, 0.0]], radii=[0.004], colors=[(31, 119, 180)]), static=True)  # overlaps
     rec.log(paths.OPERATOR_TARGET, rr.Points3D(
-        [[0.0, 0.0, 0.0]], radii=[0.008], colors=[(255, 80, 40)],
+        [[0.0, 0.0, 0.0]], radii=[0.008], colors=[(200, 40, 20)],
         labels=["operator's hand target"], show_labels=True), static=True)
     if master_tool_frame is not None:
         rec.log(f"{paths.MASTER}/tool_axes", rr.CoordinateFrame(master_tool_frame),
