@@ -103,7 +103,9 @@ def _finish(sink, live: _Live, config) -> None:
             if count:
                 sink.log_rejection(live.n - 1, service, reason, count)
     if live.logged:
+        from dashboards.record import lyapunov_indices
         from services.summary import lyapunov_series
 
-        idx = np.arange(0, live.logged, 10)
-        sink.log_lyapunov(rec.arrays["tick"][idx], lyapunov_series(rec, config, idx))
+        idx = lyapunov_indices(rec, 10)
+        if idx.size:
+            sink.log_lyapunov(rec.arrays["tick"][idx], lyapunov_series(rec, config, idx))
