@@ -86,6 +86,7 @@ class PreloadFunction:
     threshold_nm: tuple[float, ...] | float = 0.0
     _p: np.ndarray = field(init=False, repr=False, compare=False)
     _t: np.ndarray = field(init=False, repr=False, compare=False)
+    _inv_t: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         p = _per_joint("preload_nm", self.preload_nm)
@@ -94,6 +95,10 @@ class PreloadFunction:
         object.__setattr__(self, "threshold_nm", t)
         object.__setattr__(self, "_p", _frozen(p))
         object.__setattr__(self, "_t", _frozen(t))
+        # 1/t; a zero threshold is an ideal switch: a huge (finite, so 0·x = 0) slope.
+        t_arr = np.array(t, dtype=float)
+        inv_t = np.divide(1.0, t_arr, out=np.full_like(t_arr, 1e300), where=t_arr > 0.0)
+        object.__setattr__(self, "_inv_t", _frozen(tuple(inv_t)))
 
     @property
     def n_joints(self) -> int:
@@ -101,9 +106,12 @@ class PreloadFunction:
 
     def __call__(self, tau_cmd) -> np.ndarray:
         """Compensated torque for ``tau_cmd`` (shape ``(n,)`` or ``(..., n)``)."""
-        tau = _joint_array("tau_cmd", tau_cmd, self.n_joints)
-        safe_t = np.where(self._t > 0.0, self._t, 1.0)
-        blend = np.where(np.abs(tau) >= self._t, np.sign(tau), tau / safe_t)
+        return self.apply_unchecked(_joint_array("tau_cmd", tau_cmd, self.n_joints))
+
+    def apply_unchecked(self, tau: np.ndarray) -> np.ndarray:
+        """:meth:`__call__` for a float array already known to be finite and of the right
+        length (the controller's own output): the per-tick path."""
+        blend = np.clip(tau * self._inv_t, -1.0, 1.0)
         return tau + self._p * blend
 
     def in_blend_zone(self, tau_cmd) -> np.ndarray:

@@ -36,5 +36,5 @@ class MasterController(SideController):
             return self._finish(np.zeros(self.model.dof), qd, own, err, np.zeros(6), [])
         tau, wrench, w_active = self._law(own, J, err, gain_scale)
         if self.preload is not None:
-            tau = self.preload(tau)
+            tau = self.preload.apply_unchecked(tau)
         return self._finish(tau, qd, own, err, wrench, ["wrench"] if w_active else [])

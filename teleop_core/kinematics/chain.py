@@ -103,27 +103,21 @@ class ChainModel:
     def compute(self, q) -> ChainData:
         """All frames, the tool pose and the Jacobian at ``q`` (one pass over the chain).
 
-        The joint-local transforms ``T_parent_joint RotZ(θ_i)`` are built for all joints in one
-        batched product; only the chain composition itself is sequential.
+        The joint-local transforms ``T_parent_joint RotZ(θ_i)`` are built for all joints at
+        once (RotZ mixes only the first two columns); only the composition is sequential.
         """
         q = as_array("q", q, (self.dof,))
         n = self.dof
         theta = q + self._offsets
-        c, s = np.cos(theta), np.sin(theta)
-        Rz = np.zeros((n, 4, 4))
-        Rz[:, 0, 0] = c
-        Rz[:, 0, 1] = -s
-        Rz[:, 1, 0] = s
-        Rz[:, 1, 1] = c
-        Rz[:, 2, 2] = 1.0
-        Rz[:, 3, 3] = 1.0
-        local = self._fixed @ Rz
+        c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
+        F = self._fixed
+        local = F.copy()  # F @ RotZ(θ): only the first two columns change
+        local[:, :, 0] = c * F[:, :, 0] + s * F[:, :, 1]
+        local[:, :, 1] = c * F[:, :, 1] - s * F[:, :, 0]
         frames = np.empty((n, 4, 4))
-        T = local[0]
-        frames[0] = T
+        T = frames[0] = local[0]
         for i in range(1, n):
-            T = T @ local[i]
-            frames[i] = T
+            T = frames[i] = T @ local[i]
         T_base_tool = T @ self.T_flange_tool
         p_all = frames[:, :3, 3]
         J = np.empty((6, n))

@@ -29,7 +29,7 @@ class TorqueLimit:
     def apply(self, tau: np.ndarray) -> tuple[np.ndarray, bool]:
         if not np.isfinite(tau).all():
             return np.zeros_like(tau), True
-        out = np.clip(tau, -self.limit_nm, self.limit_nm)
+        out = np.minimum(np.maximum(tau, -self.limit_nm), self.limit_nm)
         return out, bool((out != tau).any())
 
 
@@ -63,7 +63,8 @@ class VelocityLimit:
     damping_nm_s_per_rad: float
 
     def apply(self, tau: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, bool]:
-        excess = qd - np.clip(qd, -self.limit_rad_per_s, self.limit_rad_per_s)
+        v = self.limit_rad_per_s
+        excess = qd - np.minimum(np.maximum(qd, -v), v)
         if not excess.any():
             return tau, False
         return tau - self.damping_nm_s_per_rad * excess, True
