@@ -25,7 +25,7 @@ import numpy as np
 from services.config import load_config
 from services.local import run_reference
 from services.nodes import build
-from services.telemetry import TelemetryWriter, phase_code
+from services.telemetry import LOOP_FIELD, TelemetryWriter, phase_code
 from services.wire import StreamPublisher, joint_state_msg, pose_msg, torque_msg
 from teleop_core.messages import (
     JointState,
@@ -85,6 +85,7 @@ def measure(ticks: int, paced: bool) -> dict[str, dict[str, float]]:
             ns[self.key[0]][self.key[1]].append(clock() - self.t0)
 
     timer = _Timer()
+    loop = {LOOP_FIELD: (1_000_000, 100_000)}  # the loop timing every row carries
     for k in range(ref.records.n):
         for hw, side in (("master-hw", "master"), ("slave-hw", "slave")):
             if paced:
@@ -103,9 +104,9 @@ def measure(ticks: int, paced: bool) -> dict[str, dict[str, float]]:
                 if side == "master":
                     tel.add(k, q_m=state.q, qd_m=state.qd, hand_wrench_m=arm.arm.hand_wrench,
                             target_m=arm.target_m, grip=arm.grip,
-                            phase_code=phase_code(arm.phase))
+                            phase_code=phase_code(arm.phase), **loop)
                 else:
-                    tel.add(k, q_s=state.q, qd_s=state.qd, wrench_s=state.wrench)
+                    tel.add(k, q_s=state.q, qd_s=state.qd, wrench_s=state.wrench, **loop)
         for side, peer in (("master", "slave"), ("slave", "master")):
             if paced:
                 time.sleep(0.00025)
@@ -130,11 +131,11 @@ def measure(ticks: int, paced: bool) -> dict[str, dict[str, float]]:
             with timer(side, "telemetry row"):
                 if side == "master":
                     tel.add(k, tau_m=out.tau, x_m=own.position_m, eps_m=own.eps,
-                            state_m=int(d.state), gain_m=d.gain_scale, age_m=1)
+                            state_m=int(d.state), gain_m=d.gain_scale, age_m=1, **loop)
                 else:
                     e = out.control.error.e if out.control.error is not None else np.zeros(6)
                     tel.add(k, tau_s=out.tau, x_s=own.position_m, eps_s=own.eps, e_s=e,
-                            state_s=int(d.state), gain_s=d.gain_scale, age_s=1)
+                            state_s=int(d.state), gain_s=d.gain_scale, age_s=1, **loop)
     for arm in arms.values():
         arm.arm.close()
     nodes["slave"].dynamics.close()
