@@ -33,8 +33,15 @@ def run_cmd(
     json_path: Annotated[Path | None, typer.Option("--json", help="Write the result here.")]
     = None,
     logs: Annotated[bool, typer.Option("--logs", help="Stream the services' logs.")] = False,
+    out: Annotated[Path | None, typer.Option(
+        "--out", help="Folder for the recording and report (default runs/scenario-NAME-TIME).",
+    )] = None,
+    no_record: Annotated[bool, typer.Option("--no-record", help="No recording, no report.")]
+    = False,
 ) -> None:
     """Run a scenario with real processes and check its assertions (exit 1 on a failure)."""
+    import time
+
     from services.scenario.model import ScenarioError, load_scenario
     from services.scenario.runner import run_scenario, write_result
 
@@ -44,7 +51,10 @@ def run_cmd(
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     typer.echo(f"scenario {sc.name}: {sc.description}")
-    result = run_scenario(sc, echo=typer.echo if logs else None)
+    if out is None and not no_record:
+        out = Path("runs") / f"scenario-{sc.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    rrd = None if no_record else out / "recording.rrd"
+    result = run_scenario(sc, echo=typer.echo if logs else None, record_to=rrd)
     for a in result.assertions:
         line = f"{_MARK[a.verdict]} {a.name}: {_fmt(a.value)} (bound {_fmt(a.bound)})"
         if a.known_failure:
@@ -55,7 +65,11 @@ def run_cmd(
     typer.echo(f"{run.records.n} ticks in {run.wall_s:.1f} s wall; exit codes {run.exit_codes}")
     if json_path is not None:
         write_result(result, json_path)
-    # Recording (Rerun .rrd) and report: pass ``sinks=[...]`` to run_scenario here.
+    if rrd is not None and rrd.exists():
+        from dashboards.report import report
+
+        page = report(rrd, out, config=result.config)
+        typer.echo(f"recording: {rrd}; report: {page.html}")
     if not result.passed:
         typer.echo(f"FAILED: {sc.name}", err=True)
         raise typer.Exit(1)

@@ -61,13 +61,24 @@ def run_scenario(
     echo: Callable[[str], None] | None = None,
     on_progress: Callable[[int, int], None] | None = None,
     sinks: Iterable[Callable[[ScenarioResult], None]] = (),
+    record_to: str | Path | None = None,
 ) -> ScenarioResult:
-    """Run ``scenario`` (a model, a file or a library name) and evaluate its assertions."""
+    """Run ``scenario`` (a model, a file or a library name) and evaluate its assertions.
+
+    ``record_to``: an .rrd path; the recorder service records the run there (the processes
+    share one recording id).
+    """
     from services.orchestrator import run_cell
 
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     config = scenario.cell_config(prefix)
+    if record_to is not None:
+        sinks_cfg = config.recorder.sinks.model_copy(update={"rrd_path": str(record_to)})
+        recorder = config.recorder.model_copy(update={
+            "sinks": sinks_cfg, "recording_id": f"scenario-{scenario.name}",
+        })
+        config = config.model_copy(update={"recorder": recorder})
     log: list[dict] = []
     faults = scenario.process_faults
     control = fault_control(faults, config.run.rate_hz, log, scenario.timeout_s) if faults else None

@@ -1,0 +1,51 @@
+"""``teleop scenario run``: a bound set too tight fails with a clear message, and a run
+writes its recording and report."""
+
+from __future__ import annotations
+
+import uuid
+
+import pytest
+from typer.testing import CliRunner
+
+from services.cli import app
+
+pytestmark = pytest.mark.timeout(300)
+
+TIGHT = """
+name = "too_tight"
+description = "free space with a tracking bound no controller can meet"
+operator = "free_space"
+clock = "sim"
+max_ticks = 900
+
+[config]
+"transport.prefix" = "{prefix}"
+
+[[assert]]
+kind = "metric"
+metric = "position_rms_mm"
+max = 0.000001
+
+[[assert]]
+kind = "all_finite"
+"""
+
+
+def test_a_bound_too_tight_fails_with_a_clear_message_and_the_run_is_recorded(tmp_path):
+    path = tmp_path / "too_tight.toml"
+    path.write_text(TIGHT.format(prefix=f"test-{uuid.uuid4().hex[:10]}"))
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["scenario", "run", str(path), "--out", str(out),
+                                      "--json", str(tmp_path / "r.json")])
+    assert result.exit_code == 1, result.output
+    assert "FAIL" in result.output and "position_rms_mm" in result.output
+    assert "PASS  all_finite" in result.output or "PASS all_finite" in result.output
+    assert (out / "recording.rrd").stat().st_size > 0
+    assert (out / "report.html").exists()
+    import json
+
+    data = json.loads((tmp_path / "r.json").read_text())
+    assert data["passed"] is False
+    failed = [a for a in data["assertions"] if not a["passed"]]
+    assert [a["name"] for a in failed] == ["metric position_rms_mm"] or len(failed) == 1
