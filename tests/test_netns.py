@@ -54,7 +54,7 @@ def test_lockstep_across_three_hosts_equals_the_loopback_reference(tmp_path):
         finally:
             codes = sites.close()
         assert finished, sites.logs()
-    assert all(code == 0 for code in codes.values()), codes
+    assert all(code == 0 for code in codes.values()), f"{codes}\n{sites.logs()}"
     assert collector.complete()
     reference = run_reference(cfg).records
     records = collector.records()
@@ -95,7 +95,8 @@ def test_router_outage_sends_both_sides_safe_and_they_reengage(tmp_path):
             ticks = _outage(sites, cfg)
         finally:
             codes = sites.close()
-    assert all(code == 0 for code in codes.values()), codes  # stopped cleanly, never restarted
+    # Stopped cleanly (SIGTERM), never restarted.
+    assert all(code == 0 for code in codes.values()), f"{codes}\n{sites.logs()}"
     col = sites.collector
     rec = col.records()
     holds = col.event_ticks("slave", "ENGAGED->HOLD")

@@ -110,7 +110,8 @@ class TwoSites:
             self.collector.drain(timeout=1.0)
         for col in self._collectors:
             col.close()
-        codes.update(stop_all([p for n, p in self.procs.items() if n not in codes]))
+        routers = [p for n, p in self.procs.items() if n not in codes]
+        codes.update(stop_all(routers, timeout=10.0))
         return codes
 
 
