@@ -214,6 +214,18 @@ def _mount_extensions() -> None:
 
 _mount_extensions()
 
+@app.command()
+def bench(
+    quick: Annotated[bool, typer.Option("--quick", help="Shorter runs (1-2 min).")] = False,
+    json_path: Annotated[Path | None, typer.Option("--json", help="Write the results.")] = None,
+    only: Annotated[list[str] | None, typer.Option("--only", help="A group or entry.")] = None,
+) -> None:
+    """Run the benchmarks (tick, reference, codec, zenoh, e2e, realtime) against targets."""
+    from services.bench.cli import bench_command
+
+    raise typer.Exit(bench_command(quick=quick, json_path=json_path, only=only))
+
+
 config_app = typer.Typer(help="Configuration.", no_args_is_help=True)
 app.add_typer(config_app, name="config")
 
