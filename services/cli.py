@@ -190,15 +190,26 @@ def up(
 
 @app.command("run")
 def run_one(
-    name: Annotated[str, typer.Argument(help="master | slave | master-hw | slave-hw")],
+    name: Annotated[
+        str, typer.Argument(help="master | slave | master-hw | slave-hw | recorder | router")
+    ],
     config: ConfigOpt = None,
     clock: ClockOpt = None,
 ) -> None:
-    """Run one service (for a deployment on several machines)."""
+    """Run one service (for a deployment on several machines), or a Zenoh router."""
+    cfg = _load(config, **{"run.clock": clock})
+    if name == "router":
+        from services.router import main as router_main
+
+        raise typer.Exit(router_main(cfg))
     from services.run import run_service
 
-    cfg = _load(config, **{"run.clock": clock})
-    raise typer.Exit(run_service(name, cfg))
+    try:
+        code = run_service(name, cfg)
+    except ValueError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    raise typer.Exit(code)
 
 
 def _mount_extensions() -> None:
