@@ -13,8 +13,10 @@ __all__ = ["LoopStats", "Pacer", "try_realtime_priority"]
 
 log = logging.getLogger(__name__)
 
-#: Sleep until this long before a deadline, then spin: short enough not to hog a core.
-SPIN_NS = 150_000
+#: Sleep until this long before a deadline, then spin. Zero (sleep only) by default: on the
+#: 2-core reference machine a 150 µs spin cost ~0.09 core per loop and made the p99 period
+#: error worse (535-570 µs against 300-340 µs sleeping; docs/performance.md).
+SPIN_NS = 0
 
 
 def try_realtime_priority(priority: int | None) -> bool:
