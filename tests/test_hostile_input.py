@@ -7,8 +7,6 @@ targeted cases; together with tests/test_codec_fuzz.py more than 100 000 inputs.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -117,7 +115,6 @@ def test_replayed_capture_of_valid_poses_is_rejected():
     for payload in capture:
         inbox(payload)
     assert len(inbox.box.drain()) == 10
-    time.sleep(0.001)  # the replay is later on the receiver's clock, but carries old stamps
     for payload in capture:
         inbox(payload)
     assert inbox.box.drain() == []
