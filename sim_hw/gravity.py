@@ -12,13 +12,13 @@ from __future__ import annotations
 import numpy as np
 import pybullet
 
-from sim_hw.physics import PhysicsConfig, make_client
+from sim_hw.physics import OwnsClient, PhysicsConfig, make_client
 from teleop_core._validate import as_array
 
 __all__ = ["GravityModel"]
 
 
-class GravityModel:
+class GravityModel(OwnsClient):
     """τ_grav(q) and M(q) of a fixed-base URDF arm (default: the slave of ``SlaveSiteConfig()``).
 
     ``gravity_m_per_s2`` defaults to ``PhysicsConfig().gravity_m_per_s2``.
@@ -63,15 +63,3 @@ class GravityModel:
         """dof×dof joint-space inertia matrix M(q) (kg·m²)."""
         q = as_array("q", q, (self._dof,))
         return np.asarray(self._client.calculateMassMatrix(self._body, q.tolist()))
-
-    def close(self) -> None:
-        """Disconnect the model's pybullet client."""
-        if self._client is not None:
-            self._client.disconnect()
-            self._client = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()

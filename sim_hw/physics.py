@@ -17,7 +17,7 @@ import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-__all__ = ["PhysicsConfig", "make_client"]
+__all__ = ["OwnsClient", "PhysicsConfig", "make_client"]
 
 #: Relative tolerance on control_period_s / physics_step_s being a whole number.
 _MULTIPLE_TOLERANCE = 1e-9
@@ -81,3 +81,22 @@ def make_client(
     g = config.gravity_m_per_s2 if gravity_m_per_s2 is None else gravity_m_per_s2
     client.setGravity(*g)
     return client
+
+
+class OwnsClient:
+    """Mixin: the object owns one pybullet client (``self._client``); ``close()`` and the
+    context manager disconnect it once."""
+
+    _client = None
+
+    def close(self) -> None:
+        """Disconnect the pybullet client (the object is unusable afterwards)."""
+        if self._client is not None:
+            self._client.disconnect()
+            self._client = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

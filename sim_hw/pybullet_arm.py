@@ -14,14 +14,14 @@ import numpy as np
 import pybullet
 
 from sim_hw.interface import ArmHardware, ArmState
-from sim_hw.physics import PhysicsConfig
+from sim_hw.physics import OwnsClient, PhysicsConfig
 from teleop_core._validate import as_array
 from teleop_core.kinematics import ChainModel
 
 __all__ = ["PybulletArm"]
 
 
-class PybulletArm(ArmHardware):
+class PybulletArm(OwnsClient, ArmHardware):
     """A pybullet body behaving as a torque-controlled arm described by ``model``."""
 
     def __init__(self, client, body: int, model: ChainModel, tool_link: int,
@@ -156,17 +156,6 @@ class PybulletArm(ArmHardware):
         q = self._joint_states()[0] if q is None else as_array("q", q, (self.dof,))
         return np.asarray(self._client.calculateMassMatrix(self._body, q.tolist()))
 
-    def close(self) -> None:
-        """Disconnect this site's pybullet client (the object is unusable afterwards)."""
-        if self._client is not None:
-            self._client.disconnect()
-            self._client = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     # -- hooks -------------------------------------------------------------------------------
     def _joint_states(self) -> tuple[np.ndarray, np.ndarray]:
