@@ -128,6 +128,7 @@ def main(
         if on_ready is not None:
             on_ready(transport)
         stop.wait()
+        log.info("router %s stopping", name)
         token.undeclare()
     finally:
         transport.close()

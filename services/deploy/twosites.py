@@ -110,8 +110,11 @@ class TwoSites:
             self.collector.drain(timeout=1.0)
         for col in self._collectors:
             col.close()
-        routers = [p for n, p in self.procs.items() if n not in codes]
-        codes.update(stop_all(routers, timeout=10.0))
+        # One router at a time: a zenoh router whose neighbours close at the very moment it
+        # closes itself has hung in its close (>10 s) in 2 of ~25 runs here.
+        for name, proc in self.procs.items():
+            if name not in codes:
+                codes[name] = proc.stop(timeout=10.0)
         return codes
 
 
