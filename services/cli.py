@@ -199,8 +199,11 @@ def run_one(
     """Run one service (for a deployment on several machines), or a Zenoh router."""
     cfg = _load(config, **{"run.clock": clock})
     if name == "router":
+        import logging
+
         from services.router import main as router_main
 
+        logging.basicConfig(level=logging.INFO, format="%(levelname)s router: %(message)s")
         raise typer.Exit(router_main(cfg))
     from services.run import run_service
 
