@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from services.nodes import build
+from services.procs import SERVICES
 from services.procs.runtime import ServiceRuntime
 from services.telemetry import SERVICE_FIELDS, RecordAssembler, decode_batch
 
@@ -80,9 +81,15 @@ def main(config, name: str = "recorder") -> int:
     keys = rt.transport.keys
     rt.transport.subscribe(f"{keys.prefix}/{config.cell}/*/telemetry/*", live)
     sink = live.sink = open_sink(config, config.recorder.sinks, config.recorder.recording_id)
+    seen: set[str] = set()
     try:
         while not rt.stop.is_set() and not live.finished():
             live.flush()
+            alive = {svc for svc in SERVICES if rt.alive(svc)}
+            seen |= alive
+            if seen == set(SERVICES) and not alive:
+                log.warning("every service left without all final reports; closing")
+                break
             time.sleep(0.05)
         time.sleep(0.2)  # the last batches of the other services
         live.flush(final=True)
