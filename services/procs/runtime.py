@@ -104,6 +104,9 @@ class ServiceRuntime:
         try:
             if self.telemetry is not None:
                 self.telemetry.flush(final)
+                # The last batch is queued (telemetry is batched, not express); closing the
+                # session at once can discard it, and the recorder would wait for it.
+                time.sleep(0.25)
         finally:
             self._token.undeclare()
             self.transport.close()
