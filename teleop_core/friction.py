@@ -95,9 +95,10 @@ class PreloadFunction:
         object.__setattr__(self, "threshold_nm", t)
         object.__setattr__(self, "_p", _frozen(p))
         object.__setattr__(self, "_t", _frozen(t))
-        # 1/t; a zero threshold is an ideal switch: a huge (finite, so 0·x = 0) slope.
+        # 1/t; a zero threshold is an ideal switch: a 1e-12 N·m blend (finite, so 0·x = 0
+        # and no overflow for any torque a law can produce).
         t_arr = np.array(t, dtype=float)
-        inv_t = np.divide(1.0, t_arr, out=np.full_like(t_arr, 1e300), where=t_arr > 0.0)
+        inv_t = np.divide(1.0, t_arr, out=np.full_like(t_arr, 1e12), where=t_arr > 0.0)
         object.__setattr__(self, "_inv_t", _frozen(tuple(inv_t)))
 
     @property
