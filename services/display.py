@@ -40,7 +40,11 @@ def print_summary(summary: dict, console: Console | None = None) -> None:
             _fmt(st["compute_p50_us"]), _fmt(st["deadline_misses"]),
         )
     console.print(loops)
-    if summary["rejected"]:
-        console.print(f"rejected: {summary['rejected']}")
+    rejected = {
+        service: {reason: n for reason, n in counts.items() if n}
+        for service, counts in summary["rejected"].items()
+    }
+    rejected = {service: counts for service, counts in rejected.items() if counts}
+    console.print(f"rejected messages: {rejected or 'none'}")
     states = ", ".join(f"{s['tick']}:{s['side']} {s['change']}" for s in summary["states"])
     console.print(f"states: {states}")
