@@ -7,17 +7,13 @@ import base64
 import html
 from pathlib import Path
 
-from services.summary import THRESHOLDS
+from services.summary import THRESHOLDS, format_value
 
 __all__ = ["write_pages"]
 
 
 def _fmt(value) -> str:
-    if value is None:
-        return "n/a"
-    if isinstance(value, float):
-        return f"{value:.4g}"
-    return str(value)
+    return format_value(value, missing="n/a")
 
 
 def _metric_rows(summary: dict) -> list[tuple[str, str, str, str]]:

@@ -5,17 +5,12 @@ from __future__ import annotations
 from rich.console import Console
 from rich.table import Table
 
-from services.summary import THRESHOLDS
+from services.summary import THRESHOLDS, format_value
 
 __all__ = ["print_summary"]
 
 
-def _fmt(value) -> str:
-    if value is None:
-        return "—"
-    if isinstance(value, float):
-        return f"{value:.4g}"
-    return str(value)
+_fmt = format_value
 
 
 def print_summary(summary: dict, console: Console | None = None) -> None:

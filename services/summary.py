@@ -30,7 +30,14 @@ from teleop_core.kinematics import slave_arm
 from teleop_core.metrics import MetricsContext, compute_metrics
 from teleop_core.stability import lyapunov
 
-__all__ = ["THRESHOLDS", "build_summary", "check_thresholds", "lyapunov_series", "write_summary"]
+__all__ = [
+    "THRESHOLDS",
+    "build_summary",
+    "check_thresholds",
+    "format_value",
+    "lyapunov_series",
+    "write_summary",
+]
 
 #: metric → (bound, "max"): the metric must be ≤ bound.
 THRESHOLDS: dict[str, float] = {
@@ -129,6 +136,15 @@ def check_thresholds(summary: dict) -> list[str]:
         if value is not None and not value <= bound:
             failures.append(f"{name} = {value:.4g} > {bound}")
     return failures
+
+
+def format_value(value, missing: str = "—") -> str:
+    """A metric or figure for tables and pages: 4 significant digits, ``missing`` for None."""
+    if value is None:
+        return missing
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
 
 
 def write_summary(summary: dict, path: str | Path) -> None:

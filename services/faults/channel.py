@@ -70,6 +70,18 @@ def corrupt_payload(payload: bytes, key: int, tick: int, bits: int, positions: s
     return bytes(out)
 
 
+def _untouched(channel, payload: bytes, deliver) -> int | None:
+    """The common start of both channels: fire the process-fault trigger, and deliver at
+    once what no impairment concerns (returns None then); else the message's tick."""
+    tick = header_tick(payload)
+    if channel.trigger is not None:
+        channel.trigger.check(tick)
+    if tick < 0 or not channel.plan:
+        deliver(payload, 0)
+        return None
+    return tick
+
+
 class _SimChannel:
     def __init__(self, plan: StreamPlan, tombstones: bool, trigger=None) -> None:
         self.plan, self.tombstones, self.trigger = plan, tombstones, trigger
@@ -77,11 +89,8 @@ class _SimChannel:
         self._lock = threading.Lock()
 
     def __call__(self, payload: bytes, deliver) -> None:
-        tick = header_tick(payload)
-        if self.trigger is not None:
-            self.trigger.check(tick)
-        if tick < 0 or not self.plan:
-            deliver(payload, 0)
+        tick = _untouched(self, payload, deliver)
+        if tick is None:
             return
         with self._lock:
             first = tick not in self._seen
@@ -144,11 +153,8 @@ class _RealtimeChannel:
         self._scheduler.at(time.monotonic() + delay_s, deliver, payload)
 
     def __call__(self, payload: bytes, deliver) -> None:
-        tick = header_tick(payload)
-        if self.trigger is not None:
-            self.trigger.check(tick)
-        if tick < 0 or not self.plan:
-            deliver(payload, 0)
+        tick = _untouched(self, payload, deliver)
+        if tick is None:
             return
         with self._lock:
             d = self.plan.decide(tick, len(payload), time.monotonic() - self._t0)
