@@ -22,6 +22,7 @@ from pydantic import (
     PositiveFloat,
     PositiveInt,
     ValidationError,
+    field_validator,
     model_validator,
 )
 
@@ -61,8 +62,30 @@ class RunConfig(BaseModel):
     #: Realtime: the hardware applies its safe command when the newest torque command is
     #: older than this many ticks.
     hw_watchdog_ticks: PositiveInt = 20
-    #: Realtime: SCHED_FIFO priority for the loops (None: normal scheduling).
-    realtime_priority: int | None = Field(default=None, ge=1, le=99)
+    #: Realtime: SCHED_FIFO priority of the hardware loops, the controllers one below
+    #: (None: normal scheduling); refused without the privilege, with a warning
+    #: (services/procs/realtime.py).
+    realtime_priority: int | None = Field(default=50, ge=2, le=99)
+    #: Realtime: hold /dev/cpu_dma_latency at this many µs while the loop runs (0: idle
+    #: CPUs poll instead of halting; None: no request).
+    cpu_dma_latency_us: int | None = Field(default=0, ge=0)
+    #: Realtime: "by_site" (a site's two processes on one CPU), or CPUs per service, e.g.
+    #: {"master-hw": [0], "master": [0]}, or None (any CPU).
+    cpu_affinity: Literal["by_site"] | dict[str, list[int]] | None = "by_site"
+
+    @field_validator("cpu_affinity")
+    @classmethod
+    def _affinity(cls, value):
+        from services.procs import EXTRA_SERVICES, SERVICES
+
+        if value is None or value == "by_site":
+            return value
+        for name, cpus in value.items():
+            if name not in SERVICES + EXTRA_SERVICES:
+                raise ValueError(f"unknown service {name!r}; known: {SERVICES + EXTRA_SERVICES}")
+            if not cpus or any(c < 0 for c in cpus):
+                raise ValueError(f"{name}: a non-empty list of CPU numbers >= 0, got {cpus}")
+        return value
 
 
 class RecorderConfig(BaseModel):

@@ -44,6 +44,9 @@ SERVICE_FIELDS: dict[str, tuple[str, ...]] = {
 }
 
 
+#: Fields that hold integers (codes, counts, ticks, ns); every other field is float64.
+INT_FIELDS = frozenset({"phase_code", "state_m", "state_s", "age_m", "age_s", "loop_ns"})
+
 #: Per-tick loop timing ``[period_ns, compute_ns]`` that every service adds to its rows;
 #: kept beside the records (it differs run to run), logged by the recorder.
 LOOP_FIELD = "loop_ns"
@@ -115,34 +118,56 @@ def decode_batch(buf: bytes) -> TelemetryBatch:
 
 
 class TelemetryWriter:
-    """Buffers one service's rows and publishes a batch every ``batch_ticks`` ticks."""
+    """Buffers one service's rows and publishes a batch every ``batch_ticks`` ticks.
 
-    def __init__(self, service: str, put, batch_ticks: int = 100) -> None:
+    Rows go into arrays allocated once (a row costs one slice assignment per field), so a
+    flush is only the encoding and one put; the services of a cell flush at staggered
+    ticks (``phase``, a fraction of a batch), so that their batches never meet in one
+    tick of the machine (on the 2-core reference they did, and every 100th tick of every
+    loop was late).
+    """
+
+    def __init__(self, service: str, put, batch_ticks: int = 100, phase: float = 0.0) -> None:
         self.service = service
         self._put = put
         self.batch_ticks = batch_ticks
-        self._rows: dict[str, list] = {
-            name: [] for name in (*SERVICE_FIELDS[service], LOOP_FIELD)
-        }
+        self._names = (*SERVICE_FIELDS[service], LOOP_FIELD)
+        self._buffers: dict[str, np.ndarray] | None = None
+        self._n = 0
+        self._limit = max(1, batch_ticks - int(phase * batch_ticks) % batch_ticks)
         self._start = 0
         self._events: list[dict] = []
 
     def add(self, tick: int, **values) -> None:
-        if not self._rows[next(iter(self._rows))]:
+        if self._n == 0:
             self._start = tick
-        for name, rows in self._rows.items():
-            rows.append(values[name])
-        if len(rows) >= self.batch_ticks:
+            if self._buffers is None:
+                self._buffers = self._allocate(values)
+        i = self._n
+        for name, buf in self._buffers.items():
+            buf[i] = values[name]
+        self._n = i + 1
+        if self._n >= self._limit:
             self.flush()
+
+    def _allocate(self, values: dict) -> dict[str, np.ndarray]:
+        out = {}
+        for name in self._names:
+            first = np.asarray(values[name])
+            dtype = first.dtype if name in INT_FIELDS else np.float64
+            out[name] = np.empty((self.batch_ticks, *first.shape), dtype=dtype)
+        return out
 
     def event(self, tick: int, side: str, change: str) -> None:
         self._events.append({"tick": tick, "side": side, "change": change})
 
     def flush(self, final: dict | None = None) -> None:
-        arrays = {k: np.asarray(v) for k, v in self._rows.items() if v}
+        n = self._n
+        arrays = {} if self._buffers is None or n == 0 else {
+            k: v[:n] for k, v in self._buffers.items()}
         self._put(TelemetryBatch(self.service, self._start, arrays, self._events, final).encode())
-        for rows in self._rows.values():
-            rows.clear()
+        self._n = 0
+        self._limit = self.batch_ticks
         self._events = []
 
 

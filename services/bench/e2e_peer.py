@@ -45,9 +45,9 @@ def _serve(rt: ServiceRuntime, node, inbox, torque, pose_pub) -> list[tuple[int,
     clock = time.monotonic_ns
     rows = []
     while not rt.stop.is_set():
-        if not inbox.box.wait(0.1):
+        if not inbox.wait(0.1):
             continue
-        items = inbox.box.drain()
+        items = inbox.drain()
         if not items:
             continue
         take = clock()

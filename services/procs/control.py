@@ -20,6 +20,7 @@ import time
 from services.nodes import build
 from services.procs import required_services
 from services.procs.runtime import ServiceRuntime
+from services.procs.realtime import enter_realtime
 from services.procs.timing import LoopStats
 from services.records import passivity_row
 from services.wire import pose_msg, sample_of, torque_msg
@@ -52,7 +53,7 @@ class _PeerBuffer:
     def pull(self) -> None:
         """Take what arrived; in lockstep a pose already older than the watchdog's limit
         when it arrives is dropped and counted as ``stale`` (it could only mislead)."""
-        for item in self.inbox.box.drain():
+        for item in self.inbox.drain():
             tick = item[1].tick
             if self.max_age_ticks is not None and self.now_tick - tick > self.max_age_ticks:
                 if self.counters is not None:
@@ -112,7 +113,7 @@ def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool, resender: _Resen
     while not rt.stop.is_set():
         if lockstep:
             resender.maybe()
-        item = inbox.box.take()
+        item = inbox.take()
         if item is not None and (not lockstep or item[1].tick >= tick):
             return item[1]
         if item is None:
@@ -121,7 +122,7 @@ def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool, resender: _Resen
             if time.monotonic() > warn_at:
                 log.warning("%s: no joint state of tick %d from %s yet", rt.name, tick, hw_name)
                 warn_at = time.monotonic() + rt.config.run.lockstep_timeout_s
-            inbox.box.wait(0.05)
+            inbox.wait(0.05)
     return None
 
 
@@ -140,7 +141,7 @@ def _wait_peer(rt, peers: _PeerBuffer, tick: int, peer_name: str, resender: _Res
             log.warning("%s: no peer pose of tick %d within the lockstep timeout", rt.name, tick)
             peers.lagging = True
             return
-        peers.inbox.box.wait(0.05)
+        peers.inbox.wait(0.05)
 
 
 def main(config, name: str) -> int:
@@ -162,6 +163,7 @@ def main(config, name: str) -> int:
     torque_pub = rt.publisher(rt.side, "hw/torque_cmd")
     pose_pub = rt.publisher(rt.side, "pose")
     stats = LoopStats(None if lockstep else period_ns)
+    hold = None if lockstep else enter_realtime(config.run, name)
     rt.wait_for(required_services(config), config.run.startup_timeout_s)
     for pub in (torque_pub, pose_pub):
         pub.wait_matched(config.run.startup_timeout_s)
@@ -207,6 +209,8 @@ def main(config, name: str) -> int:
             _report(rt, master, tick, out, None if used is None else used.tick, stats.last())
             tick += 1
     finally:
+        if hold is not None:
+            hold.close()
         rt.close({"loop": stats.summary(), "rejected": rt.counters.snapshot()})
     return 0
 

@@ -1,7 +1,8 @@
 """The hardware services ``master-hw`` and ``slave-hw``: one arm, one loop.
 
 Per tick k: publish ``hw/joint_state`` (the state after k control periods), get the torque
-command of tick k, apply it for one period, report the row to telemetry.
+command of tick k, apply it for one period, report the row to telemetry (in realtime the
+same steps in the order apply, read, publish: see ``_run_realtime``).
 
 * ``--clock sim`` (lockstep): the hardware is the clock of its site. It waits for the
   command of exactly tick k; only when its controller's presence is gone (or nothing comes
@@ -25,7 +26,8 @@ import numpy as np
 from services.nodes import build
 from services.procs import required_services
 from services.procs.runtime import ServiceRuntime
-from services.procs.timing import LoopStats, Pacer, try_realtime_priority
+from services.procs.realtime import enter_realtime
+from services.procs.timing import LoopStats, Pacer
 from services.telemetry import phase_code
 from services.wire import joint_state_msg
 from teleop_core.messages import JointState, TorqueCommand, TorqueMode
@@ -85,7 +87,7 @@ def _lockstep_command(rt: ServiceRuntime, inbox, tick: int, controller: str, res
         if time.monotonic() > next_resend:
             resend()
             next_resend = time.monotonic() + RESEND_S
-        item = inbox.box.take()
+        item = inbox.take()
         if item is not None:
             msg = item[1]
             if msg.tick == tick:
@@ -93,7 +95,7 @@ def _lockstep_command(rt: ServiceRuntime, inbox, tick: int, controller: str, res
             continue  # an older tick's command (after a timeout): skip it
         if not rt.alive(controller) or time.monotonic() > deadline:
             return None
-        inbox.box.wait(0.05)
+        inbox.wait(0.05)
     return None
 
 
@@ -112,12 +114,65 @@ class _OtherSite:
         rt = self.rt
         deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
         while not rt.stop.is_set():
-            item = self.inbox.box.take()
+            item = self.inbox.take()
             if item is not None:
                 self.tick = max(self.tick, item[1].tick)
             if self.tick >= tick - 1 or not rt.alive(self.hw) or time.monotonic() > deadline:
                 return
-            self.inbox.box.wait(0.05)
+            self.inbox.wait(0.05)
+
+
+def _run_lockstep(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, controller) -> None:
+    """Tick k: publish the state of tick k, wait for the command of tick k, apply it."""
+    other = _OtherSite(rt, "slave" if rt.side == "master" else "master")
+    for tick in range(arm.n):
+        if rt.stop.is_set():
+            break
+        other.wait(tick)
+        stats.begin()
+        state = arm.node.read()
+        clutch = arm.node.clutch
+        joint_pub.put(joint_state_msg(joint_pub, state, clutch))
+
+        def resend(state=state, clutch=clutch):
+            joint_pub.put(joint_state_msg(joint_pub, state, clutch))
+
+        msg = _lockstep_command(rt, inbox, tick, controller, resend)
+        arm.node.apply(_command(msg, arm, state))
+        stats.end()
+        arm.row(rt, tick, state, stats.last())
+
+
+def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, period_ns) -> None:
+    """At each deadline: apply the newest command, step, read, and publish the state last.
+
+    The state goes out as the loop goes to sleep, so that Zenoh's thread sends it at once
+    and the controller has the rest of the period to answer: the command applied at the
+    next deadline is then the answer to this state (no tick of extra delay).
+    """
+    hold = enter_realtime(rt.config.run, rt.name)
+    pacer = Pacer(period_ns)
+    watchdog = rt.config.run.hw_watchdog_ticks
+    last_cmd_tick, latest = -(10**9), None
+    state = arm.node.read()
+    joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch))
+    try:
+        for tick in range(arm.n):
+            if rt.stop.is_set():
+                break
+            pacer.wait()
+            stats.begin()
+            item = inbox.take()
+            if item is not None:
+                last_cmd_tick, latest = tick, item[1]
+            msg = latest if tick - last_cmd_tick <= watchdog else None
+            arm.node.apply(_command(msg, arm, state))
+            applied, state = state, arm.node.read()
+            joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch))
+            stats.end()
+            arm.row(rt, tick, applied, stats.last())
+    finally:
+        hold.close()
 
 
 def main(config, name: str) -> int:
@@ -129,43 +184,16 @@ def main(config, name: str) -> int:
     lockstep = config.run.clock == "sim"
     joint_pub = rt.publisher(rt.side, "hw/joint_state")
     inbox = rt.inbox(rt.side, "hw/torque_cmd", TorqueCommand, fifo=lockstep, sender=controller)
-    other = _OtherSite(rt, "slave" if rt.side == "master" else "master") if lockstep else None
     period_ns = round(1e9 / config.run.rate_hz)
     stats = LoopStats(None if lockstep else period_ns)
     rt.wait_for([controller], config.run.startup_timeout_s)
     rt.wait_for(required_services(config), config.run.startup_timeout_s)
     joint_pub.wait_matched(config.run.startup_timeout_s)
-    pacer = None
-    if not lockstep:
-        try_realtime_priority(config.run.realtime_priority)
-        pacer = Pacer(period_ns)
-    last_cmd_tick, latest = -(10**9), None
     try:
-        for tick in range(arm.n):
-            if rt.stop.is_set():
-                break
-            if pacer is not None:
-                pacer.wait()
-            if other is not None:
-                other.wait(tick)
-            stats.begin()
-            state = arm.node.read()
-            clutch = arm.node.clutch
-            joint_pub.put(joint_state_msg(joint_pub, state, clutch))
-            if lockstep:
-                def resend(state=state, clutch=clutch):
-                    joint_pub.put(joint_state_msg(joint_pub, state, clutch))
-
-                msg = _lockstep_command(rt, inbox, tick, controller, resend)
-            else:
-                item = inbox.box.take()
-                if item is not None:
-                    last_cmd_tick, latest = tick, item[1]
-                fresh = tick - last_cmd_tick <= config.run.hw_watchdog_ticks
-                msg = latest if fresh else None
-            arm.node.apply(_command(msg, arm, state))
-            stats.end()
-            arm.row(rt, tick, state, stats.last())
+        if lockstep:
+            _run_lockstep(rt, arm, joint_pub, inbox, stats, controller)
+        else:
+            _run_realtime(rt, arm, joint_pub, inbox, stats, period_ns)
     finally:
         final = {"loop": stats.summary(), "rejected": rt.counters.snapshot()}
         rt.close(final)

@@ -16,7 +16,7 @@ import time
 from services.procs import EXTRA_SERVICES, SERVICES, SIDE_OF
 from services.procs.channels import channel_for
 from services.telemetry import TelemetryWriter
-from services.transport import FifoMailbox, LatestMailbox, Transport
+from services.transport import FifoMailbox, LatestMailbox, PolledSubscription, Transport
 from services.wire import StreamPublisher
 from teleop_core.messages import RejectionCounters, StreamFilter, receive
 
@@ -26,23 +26,35 @@ log = logging.getLogger(__name__)
 
 
 class Inbox:
-    """Messages of one stream, decoded, filtered and counted on Zenoh's thread.
+    """Messages of one stream, decoded, filtered and counted.
 
-    Items are ``(rx_ns, msg, extra_ticks)``. ``channel`` (optional) sits between the network
-    and the decoder: ``channel(payload, deliver)`` calls ``deliver(payload, extra_ticks)``
-    zero or more times, now or later — the hook of the fault-injection layer
-    (:mod:`services.faults`): loss, duplication, corruption, delay. In lockstep a delay is
-    carried as ``extra_ticks`` (the message becomes visible that many ticks later), in
-    realtime the channel delivers later on the wall clock.
+    Items are ``(rx_ns, msg, extra_ticks)``. Fed one of two ways:
+
+    - *polled* (``source`` a :class:`~services.transport.PolledSubscription`, what
+      :meth:`ServiceRuntime.inbox` builds): Zenoh keeps the samples and the loop thread
+      decodes them when it calls :meth:`take`, :meth:`drain` or :meth:`wait` — no callback
+      thread, no GIL hand-over per sample (docs/performance.md, "The receive path");
+    - *callback* (``source=None``): the inbox is itself the sink of a Zenoh callback.
+
+    ``channel`` (optional) sits between the network and the decoder: ``channel(payload,
+    deliver)`` calls ``deliver(payload, extra_ticks)`` zero or more times, now or later —
+    the hook of the fault-injection layer (:mod:`services.faults`): loss, duplication,
+    corruption, delay. In lockstep a delay is carried as ``extra_ticks`` (the message
+    becomes visible that many ticks later), in realtime the channel delivers later on the
+    wall clock (and wakes a loop blocked in :meth:`wait`).
     """
 
     def __init__(self, expected_type, counters: RejectionCounters, fifo: bool,
-                 expected_sender: str | None = None, maxlen: int = 256, channel=None) -> None:
+                 expected_sender: str | None = None, maxlen: int = 256, channel=None,
+                 source: PolledSubscription | None = None) -> None:
         self.filter = StreamFilter(expected_type=expected_type, expected_sender=expected_sender)
         self.counters = counters
         self.box = FifoMailbox(maxlen) if fifo else LatestMailbox()
         self._lock = threading.Lock()
         self._channel = channel
+        self._source = source
+        self._pumping = False
+        self._wait_until: float | None = None
 
     def __call__(self, payload: bytes) -> None:
         if self._channel is None:
@@ -55,6 +67,70 @@ class Inbox:
             msg = receive(payload, self.filter, self.counters)
         if msg is not None:
             self.box.put((time.monotonic_ns(), msg, extra_ticks))
+            if self._source is not None and not self._pumping:
+                self._source.wake()  # a late delivery (a delaying channel) ends a wait
+
+    def pump(self) -> None:
+        """Decode what Zenoh kept for this inbox (polled inboxes; the loop thread only)."""
+        source = self._source
+        if source is None:
+            return
+        self._pumping = True
+        try:
+            while (payload := source.try_recv()) is not None:
+                self._feed(payload)
+        finally:
+            self._pumping = False
+
+    def _feed(self, payload: bytes) -> None:
+        if not self._source.is_wake(payload):
+            self(payload)
+
+    def take(self):
+        """The next item, or ``None``; never blocks."""
+        self.pump()
+        return self.box.take()
+
+    def drain(self) -> list:
+        """Every pending item, oldest first (FIFO inboxes)."""
+        self.pump()
+        return self.box.drain()
+
+    def wait(self, timeout: float) -> bool:
+        """Block until an item can be taken; False after about ``timeout`` s without one
+        (polled: the runtime's waker ends the wait, so allow it ``WAKER_PERIOD_S`` more)."""
+        if self._source is None:
+            return self.box.wait(timeout)
+        self.pump()
+        if len(self.box):
+            return True
+        self._wait_until = time.monotonic() + timeout
+        payload = self._source.recv()
+        self._wait_until = None
+        if payload is None:  # the session is closed
+            return False
+        self._pumping = True
+        try:
+            self._feed(payload)
+        finally:
+            self._pumping = False
+        self.pump()
+        return len(self.box) > 0
+
+    def wake_if_due(self, now: float) -> None:
+        """Called by the runtime's waker thread: end a :meth:`wait` that has timed out."""
+        until = self._wait_until
+        if until is not None and now >= until and self._source is not None:
+            self._source.wake()
+
+
+#: Telemetry rows per batch in realtime. Batches of 100 rows (24 kB) made the controllers
+#: miss 0.6-1.3 % of their periods on the 2-core machine, 10 rows 0.3-0.5 %; without any
+#: telemetry 0.2-0.4 % (docs/performance.md). Lockstep keeps 100 (fewer messages).
+REALTIME_TELEMETRY_BATCH = 10
+
+#: How often the runtime's waker thread checks for polled waits that have timed out.
+WAKER_PERIOD_S = 0.01
 
 
 class ServiceRuntime:
@@ -73,9 +149,15 @@ class ServiceRuntime:
         self.presence = self.transport.watch_presence()
         self.sender_id = f"{config.cell}/{name}"
         self.telemetry = None
+        self._polled: list[Inbox] = []
+        self._waker = threading.Thread(target=self._wake_loop, name="inbox-waker", daemon=True)
+        self._waker_stop = threading.Event()
         if name in SERVICES:
             key = self.transport.key(self.side, f"telemetry/{name}")
-            self.telemetry = TelemetryWriter(name, self.transport.publisher(key).put)
+            batch = 100 if config.run.clock == "sim" else REALTIME_TELEMETRY_BATCH
+            self.telemetry = TelemetryWriter(name, self.transport.publisher(key).put,
+                                             batch_ticks=batch,
+                                             phase=SERVICES.index(name) / len(SERVICES))
 
     def install_signal_handlers(self) -> None:
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -89,9 +171,19 @@ class ServiceRuntime:
               sender: str | None = None) -> Inbox:
         expected = None if sender is None else f"{self.config.cell}/{sender}"
         channel = channel_for(self.config, f"{side}/{stream}", self.name)
-        inbox = Inbox(expected_type, self.counters, fifo, expected, channel=channel)
-        self.transport.subscribe(self.transport.key(side, stream), inbox)
+        source = self.transport.subscribe_polled(self.transport.key(side, stream))
+        inbox = Inbox(expected_type, self.counters, fifo, expected, channel=channel,
+                      source=source)
+        self._polled.append(inbox)
+        if not self._waker.is_alive():
+            self._waker.start()
         return inbox
+
+    def _wake_loop(self) -> None:
+        while not self._waker_stop.wait(WAKER_PERIOD_S):
+            now = time.monotonic()
+            for inbox in list(self._polled):
+                inbox.wake_if_due(now)
 
     def alive(self, service: str) -> bool:
         return self.presence.is_alive(f"{SIDE_OF[service]}/{service}")
@@ -108,5 +200,6 @@ class ServiceRuntime:
                 # session at once can discard it, and the recorder would wait for it.
                 time.sleep(0.25)
         finally:
+            self._waker_stop.set()
             self._token.undeclare()
             self.transport.close()

@@ -2,34 +2,17 @@
 
 from __future__ import annotations
 
-import logging
-import os
 import resource
 import time
 
 import numpy as np
 
-__all__ = ["LoopStats", "Pacer", "try_realtime_priority"]
-
-log = logging.getLogger(__name__)
+__all__ = ["LoopStats", "Pacer"]
 
 #: Sleep until this long before a deadline, then spin. Zero (sleep only) by default: on the
 #: 2-core reference machine a 150 µs spin cost ~0.09 core per loop and made the p99 period
 #: error worse (535-570 µs against 300-340 µs sleeping; docs/performance.md).
 SPIN_NS = 0
-
-
-def try_realtime_priority(priority: int | None) -> bool:
-    """Ask for SCHED_FIFO at ``priority``; fall back cleanly (and say so) where refused."""
-    if priority is None:
-        return False
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (AttributeError, PermissionError, OSError) as exc:
-        log.warning("realtime priority %s refused (%s); running with normal scheduling",
-                    priority, exc)
-        return False
-    return True
 
 
 class Pacer:

@@ -9,6 +9,8 @@ docs/transport.md.
 from __future__ import annotations
 
 import json
+import logging
+import os
 import re
 from typing import Any, Literal
 
@@ -17,7 +19,18 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from services.transport.keys import validate_chunks
 
-__all__ = ["ENDPOINT_PROTOCOLS", "ZenohConfig", "to_zenoh_config", "validate_endpoint"]
+__all__ = ["ENDPOINT_PROTOCOLS", "SINGLE_WORKER_RUNTIME", "ZenohConfig", "apply_runtime",
+           "to_zenoh_config", "validate_endpoint"]
+
+log = logging.getLogger(__name__)
+
+#: ``ZENOH_RUNTIME`` for ``runtime="single_worker"``: every internal pool of Zenoh (tx, rx,
+#: acceptor, net) handed over to one app runtime with one worker thread. On the 2-core
+#: machine a paced ping-pong costs ~100 µs of CPU per round trip with it against 130-155
+#: µs with Zenoh's default pools, and its RTT p50 drops from 225-260 to ~160 µs: a sample
+#: no longer hops between tx, rx and acceptor threads (docs/performance.md).
+SINGLE_WORKER_RUNTIME = ("(app: (worker_threads: 1), tx: (handover: app), rx: (handover: app),"
+                         " acc: (handover: app), net: (handover: app))")
 
 #: Protocols whose address is ``host:port`` (host may be a name, IPv4 or ``[IPv6]``).
 _HOSTPORT_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws")
@@ -88,6 +101,7 @@ class ZenohConfig(BaseModel):
     gossip_scouting: bool = True
     prefix: str = "teleop"
     cell: str = "cell0"
+    runtime: Literal["single_worker", "zenoh_default"] = "single_worker"
     json5_overrides: dict[str, Any] = Field(default_factory=dict)
 
     @field_validator("listen", "connect")
@@ -129,6 +143,18 @@ class ZenohConfig(BaseModel):
     def effective_listen(self) -> list[str]:
         """The listen endpoints that will be configured."""
         return list(DEFAULT_LISTEN[self.mode] if self.listen is None else self.listen)
+
+
+def apply_runtime(cfg: ZenohConfig) -> None:
+    """Choose Zenoh's thread pools for this process (before its first session opens).
+
+    ``ZENOH_RUNTIME`` set by the user wins; Zenoh reads it once, when its runtime starts,
+    so a later session of another setting in the same process gets the first one. A router
+    keeps Zenoh's pools whatever ``runtime`` says: it serves many sessions, and with one
+    worker the three-router deployment of tests/test_netns.py stalled.
+    """
+    if cfg.runtime == "single_worker" and cfg.mode != "router":
+        os.environ.setdefault("ZENOH_RUNTIME", SINGLE_WORKER_RUNTIME)
 
 
 def to_zenoh_config(cfg: ZenohConfig) -> zenoh.Config:

@@ -14,8 +14,9 @@ from typing import Any
 
 import zenoh
 
-from services.transport.config import ZenohConfig, to_zenoh_config
+from services.transport.config import ZenohConfig, apply_runtime, to_zenoh_config
 from services.transport.keys import KeySpace, StreamKey, parse_key
+from services.transport.polled import PolledSubscription
 from services.transport.presence import PresenceCallback, PresenceWatcher
 from services.transport.qos import QosPreset, qos_for_stream
 
@@ -114,6 +115,7 @@ class Transport:
     # -- life cycle ------------------------------------------------------------------------
     def open(self) -> Transport:
         if self._session is None:
+            apply_runtime(self.config)
             self._session = zenoh.open(to_zenoh_config(self.config))
         return self
 
@@ -186,6 +188,11 @@ class Transport:
         subscription = Subscription(expr, sink, with_key)
         subscription._sub = self.session.declare_subscriber(expr, subscription._deliver)
         return subscription
+
+    def subscribe_polled(self, key: StreamKey | str, capacity: int = 256) -> PolledSubscription:
+        """Samples on ``key`` kept in a ring of ``capacity`` for the loop thread to take
+        (:class:`~services.transport.polled.PolledSubscription`): no callback thread."""
+        return PolledSubscription(self.session, self._own(key), capacity)
 
     # -- presence --------------------------------------------------------------------------
     def declare_presence(self, side: str, service: str) -> zenoh.LivelinessToken:

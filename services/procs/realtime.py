@@ -1,0 +1,169 @@
+"""What a service process asks of the OS before a ``--clock realtime`` loop.
+
+Three requests, each configured in ``run`` and each refused cleanly (a warning, the loop
+runs anyway) where the OS does not allow it:
+
+- ``realtime_priority``: SCHED_FIFO for the loop thread, as ros2_control or a PREEMPT_RT
+  deployment would do. All four loops get it (a FIFO hardware loop beside a normal
+  controller starves the controller; docs/performance.md).
+- ``cpu_dma_latency_us``: hold ``/dev/cpu_dma_latency`` at this value for the life of the
+  process (what ``cyclictest`` does). At 0 the idle CPUs poll instead of halting; on the
+  2-core VM a 1 ms sleep otherwise makes the next tick of a hardware node cost 1.4-2.5× a
+  warm one (the halted vCPU comes back cold), docs/performance.md "Cold ticks". The price
+  is power: idle CPUs spin while the request is held.
+- ``cpu_affinity``: ``"by_site"`` (default) puts the master site's two processes on the
+  first CPU and the slave site's on the second (where there are two); or per service, the
+  CPUs its threads may run on (``{"slave": [1], ...}``). A site's hardware and controller
+  take turns within a tick, so on one core they share one cache and never wait for each
+  other's core; misses of the controllers fell from 3-8 % to 0.3-1 % (docs/performance.md).
+"""
+
+from __future__ import annotations
+
+import gc
+import logging
+import os
+import struct
+
+from services.procs import SIDE_OF
+
+__all__ = ["RealtimeHold", "enter_realtime", "try_realtime_priority"]
+
+log = logging.getLogger(__name__)
+
+DMA_LATENCY_PATH = "/dev/cpu_dma_latency"
+
+
+def try_realtime_priority(priority: int | None) -> bool:
+    """Ask for SCHED_FIFO at ``priority`` for this thread; fall back cleanly (and say so)
+    where refused."""
+    if priority is None:
+        return False
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, PermissionError, OSError) as exc:
+        log.warning("realtime priority %s refused (%s); running with normal scheduling",
+                    priority, exc)
+        return False
+    return True
+
+
+def _threads() -> list[tuple[int, str]]:
+    out = []
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            with open(f"/proc/self/task/{tid}/comm") as f:
+                out.append((int(tid), f.read().strip()))
+        except OSError:
+            pass
+    return out
+
+
+class RealtimeHold:
+    """The OS requests a realtime service holds; ``close()`` gives them back."""
+
+    def __init__(self) -> None:
+        self.priority = False
+        self.dma_fd: int | None = None
+        self.affinity: set[int] | None = None
+
+    def close(self) -> None:
+        if self.dma_fd is not None:
+            os.close(self.dma_fd)  # the kernel drops the latency request with the fd
+            self.dma_fd = None
+
+    def describe(self) -> dict:
+        return {"sched_fifo": self.priority, "cpu_dma_latency_held": self.dma_fd is not None,
+                "cpu_affinity": None if self.affinity is None else sorted(self.affinity)}
+
+
+def hold_cpu_dma_latency(latency_us: int | None, path: str = DMA_LATENCY_PATH) -> int | None:
+    """Open ``path`` and write the request (a 32-bit int, µs); the fd, or None if refused."""
+    if latency_us is None:
+        return None
+    try:
+        fd = os.open(path, os.O_WRONLY)
+    except OSError as exc:
+        log.warning("cpu_dma_latency %s µs refused (%s); idle CPUs may halt", latency_us, exc)
+        return None
+    try:
+        os.write(fd, struct.pack("i", latency_us))
+    except OSError as exc:
+        os.close(fd)
+        log.warning("cpu_dma_latency %s µs refused (%s); idle CPUs may halt", latency_us, exc)
+        return None
+    return fd
+
+
+def _set_affinity(cpus: list[int] | None) -> set[int] | None:
+    if not cpus:
+        return None
+    wanted = set(cpus) & os.sched_getaffinity(0)
+    if not wanted:
+        log.warning("cpu_affinity %s: none of these CPUs is available; not pinned", cpus)
+        return None
+    # Every thread of the process (Zenoh's workers too): a thread is a task on Linux.
+    for tid, _ in _threads():
+        try:
+            os.sched_setaffinity(tid, wanted)
+        except OSError:  # a thread that just ended
+            pass
+    return wanted
+
+
+#: Nice value of Zenoh's runtime threads in a realtime service (see _favour_zenoh_threads).
+ZENOH_THREAD_NICE = -10
+
+
+def _favour_zenoh_threads() -> None:
+    """Zenoh's threads carry every sample in and out; they stay at normal (not FIFO)
+    priority, because above the loop they preempt it mid-tick and the ticks got ~50 %
+    dearer; but at nice −10, so that a busy normal process beside them (the recorder,
+    ``teleop up``) does not hold a control sample for a scheduler slice."""
+    for tid, comm in _threads():
+        if comm.startswith(("app-", "rx-", "tx-", "acc-", "net-")):
+            try:
+                os.setpriority(os.PRIO_PROCESS, tid, ZENOH_THREAD_NICE)
+            except OSError:  # not permitted, or a thread that just ended
+                pass
+
+
+def site_cpus(run_config, service: str) -> list[int] | None:
+    """The CPUs of ``service`` under ``run_config.cpu_affinity`` (None: not pinned)."""
+    affinity = run_config.cpu_affinity
+    if affinity is None:
+        return None
+    if affinity == "by_site":
+        if service not in SIDE_OF or SIDE_OF[service] not in ("master", "slave"):
+            return None
+        cpus = sorted(os.sched_getaffinity(0))
+        if len(cpus) < 2:
+            return None
+        return [cpus[0] if SIDE_OF[service] == "master" else cpus[1]]
+    return affinity.get(service)
+
+
+def loop_priority(run_config, service: str) -> int | None:
+    """SCHED_FIFO priority of ``service``'s loop: ``realtime_priority`` for the hardware,
+    one below for the controllers (the hardware's deadline is the arm's clock; on a pinned
+    site the hardware's tick preempts its controller, never the other way round)."""
+    prio = run_config.realtime_priority
+    if prio is None or service not in ("master", "slave"):
+        return prio
+    return max(prio - 1, 1)
+
+
+def enter_realtime(run_config, service: str) -> RealtimeHold:
+    """Apply ``run_config``'s realtime requests for ``service`` to this process.
+
+    Also freezes the garbage collector's view of everything allocated so far
+    (``gc.freeze()``): the loop's collections then never walk the start-up heap.
+    """
+    hold = RealtimeHold()
+    hold.affinity = _set_affinity(site_cpus(run_config, service))
+    hold.dma_fd = hold_cpu_dma_latency(run_config.cpu_dma_latency_us)
+    hold.priority = try_realtime_priority(loop_priority(run_config, service))
+    _favour_zenoh_threads()
+    gc.collect()
+    gc.freeze()
+    return hold

@@ -1,0 +1,108 @@
+"""What a realtime service asks of the OS, and the telemetry writer's batches.
+
+The OS requests are checked for what this process can observe: the CPU set a service gets
+(by site, explicit, or none), the priorities (controllers one below their hardware), the
+latency request written to the device file (a temporary file stands in for
+/dev/cpu_dma_latency; refusal is a warning, not a failure) and config errors that name
+the field. The telemetry writer: staggered first batch, whole batches after it, every row
+exactly once, integers kept and everything else float64.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import struct
+
+import numpy as np
+import pytest
+
+from services.config import ConfigError, load_config
+from services.procs.realtime import hold_cpu_dma_latency, loop_priority, site_cpus
+from services.telemetry import TelemetryWriter, decode_batch
+
+
+def _run(**overrides):
+    return load_config(None, {f"run.{k}": v for k, v in overrides.items()}).run
+
+
+def test_by_site_puts_each_site_on_one_cpu_of_its_own():
+    run = _run()
+    cpus = sorted(os.sched_getaffinity(0))
+    assert run.cpu_affinity == "by_site"
+    if len(cpus) >= 2:
+        assert site_cpus(run, "master-hw") == site_cpus(run, "master") == [cpus[0]]
+        assert site_cpus(run, "slave") == site_cpus(run, "slave-hw") == [cpus[1]]
+    else:
+        assert site_cpus(run, "master") is None
+    assert site_cpus(run, "recorder") is None  # not a loop: never pinned by site
+
+
+def test_explicit_and_no_affinity():
+    run = _run(cpu_affinity={"slave": [0]})
+    assert site_cpus(run, "slave") == [0] and site_cpus(run, "master") is None
+    assert site_cpus(_run(cpu_affinity=None), "slave") is None
+
+
+@pytest.mark.parametrize("value", [{"slav": [1]}, {"slave": []}, {"slave": [-1]}, "by_cpu"])
+def test_bad_affinity_fails_naming_the_field(value):
+    with pytest.raises(ConfigError, match="cpu_affinity"):
+        _run(cpu_affinity=value)
+
+
+def test_controllers_run_one_priority_below_their_hardware():
+    run = _run(realtime_priority=50)
+    assert loop_priority(run, "master-hw") == loop_priority(run, "slave-hw") == 50
+    assert loop_priority(run, "master") == loop_priority(run, "slave") == 49
+    assert loop_priority(_run(realtime_priority=None), "slave") is None
+    with pytest.raises(ConfigError, match="realtime_priority"):
+        _run(realtime_priority=1)  # the controllers would have none left below it
+
+
+def test_dma_latency_request_is_written_and_refusal_is_a_warning(tmp_path, caplog):
+    path = tmp_path / "cpu_dma_latency"
+    path.write_bytes(b"")
+    fd = hold_cpu_dma_latency(0, str(path))
+    assert fd is not None
+    os.close(fd)
+    assert struct.unpack("i", path.read_bytes()) == (0,)
+    assert hold_cpu_dma_latency(None, str(path)) is None
+    with caplog.at_level(logging.WARNING):
+        assert hold_cpu_dma_latency(0, str(tmp_path / "missing" / "dev")) is None
+    assert "cpu_dma_latency" in caplog.text
+    with pytest.raises(ConfigError, match="cpu_dma_latency_us"):
+        _run(cpu_dma_latency_us=-1)
+
+
+def _add(writer, tick):
+    writer.add(tick, tau_s=np.full(7, tick), x_s=[0, 0, tick], eps_s=np.zeros(4),
+               e_s=[0.0] * 6, state_s=tick % 5, gain_s=1, age_s=-1,
+               passivity_s=np.zeros(5), loop_ns=(tick, 2 * tick))
+
+
+def test_telemetry_batches_are_staggered_and_carry_every_row_once():
+    sent = []
+    writer = TelemetryWriter("slave", sent.append, batch_ticks=10, phase=0.5)
+    for tick in range(27):
+        _add(writer, tick)
+    writer.flush({"done": True})
+    batches = [decode_batch(b) for b in sent]
+    assert [(b.start_tick, b.n) for b in batches] == [(0, 5), (5, 10), (15, 10), (25, 2)]
+    assert batches[-1].final == {"done": True}
+    tau = np.concatenate([b.arrays["tau_s"] for b in batches])
+    assert np.array_equal(tau[:, 0], np.arange(27.0))
+    # Integer fields stay integers; everything else is float64 even from int values.
+    assert batches[0].arrays["state_s"].dtype.kind == "i"
+    assert batches[0].arrays["loop_ns"].dtype.kind == "i"
+    assert batches[0].arrays["gain_s"].dtype == np.float64
+    assert batches[0].arrays["tau_s"].dtype == np.float64
+    assert np.array_equal(batches[1].arrays["loop_ns"][0], [5, 10])
+
+
+def test_services_flush_at_different_ticks():
+    first = {}
+    for i, name in enumerate(("master-hw", "master", "slave", "slave-hw")):
+        sent = []
+        writer = TelemetryWriter(name, sent.append, batch_ticks=100, phase=i / 4)
+        first[name] = writer._limit
+    assert sorted(first.values()) == [25, 50, 75, 100]
