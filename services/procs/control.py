@@ -19,8 +19,8 @@ import time
 
 from services.nodes import build
 from services.procs import required_services
-from services.procs.runtime import ServiceRuntime
 from services.procs.realtime import enter_realtime
+from services.procs.runtime import ServiceRuntime
 from services.procs.timing import LoopStats
 from services.records import passivity_row
 from services.wire import pose_msg, sample_of, torque_msg

@@ -25,8 +25,8 @@ import numpy as np
 
 from services.nodes import build
 from services.procs import required_services
-from services.procs.runtime import ServiceRuntime
 from services.procs.realtime import enter_realtime
+from services.procs.runtime import ServiceRuntime
 from services.procs.timing import LoopStats, Pacer
 from services.telemetry import phase_code
 from services.wire import joint_state_msg
