@@ -27,7 +27,8 @@ import struct
 
 from services.procs import SIDE_OF
 
-__all__ = ["RealtimeHold", "enter_realtime", "try_realtime_priority"]
+__all__ = ["RealtimeHold", "enter_realtime", "loop_priority", "set_affinity", "site_cpus",
+           "try_realtime_priority"]
 
 log = logging.getLogger(__name__)
 
@@ -95,7 +96,7 @@ def hold_cpu_dma_latency(latency_us: int | None, path: str = DMA_LATENCY_PATH) -
     return fd
 
 
-def _set_affinity(cpus: list[int] | None) -> set[int] | None:
+def set_affinity(cpus: list[int] | None) -> set[int] | None:
     if not cpus:
         return None
     wanted = set(cpus) & os.sched_getaffinity(0)
@@ -160,7 +161,7 @@ def enter_realtime(run_config, service: str) -> RealtimeHold:
     (``gc.freeze()``): the loop's collections then never walk the start-up heap.
     """
     hold = RealtimeHold()
-    hold.affinity = _set_affinity(site_cpus(run_config, service))
+    hold.affinity = set_affinity(site_cpus(run_config, service))
     hold.dma_fd = hold_cpu_dma_latency(run_config.cpu_dma_latency_us)
     hold.priority = try_realtime_priority(loop_priority(run_config, service))
     _favour_zenoh_threads()

@@ -11,6 +11,7 @@ shows up as a counted gap in the recording (``RerunSink.gaps``).
 from __future__ import annotations
 
 import logging
+import os
 import threading
 import time
 
@@ -72,9 +73,28 @@ class _Live:
             return len(self.asm.finals) == len(SERVICE_FIELDS)
 
 
+#: Nice value of the recorder beside realtime loops (its threads, Rerun's included, inherit
+#: it): it then yields the CPU to Zenoh's threads of the loop services (nice −10), which
+#: carry the control samples. It has its backlog to catch up with; the loops do not.
+RECORDER_NICE = 10
+
+
+def _step_aside(config) -> None:
+    """Nice 10, and the CPUs of an explicit ``run.cpu_affinity["recorder"]`` if given."""
+    from services.procs.realtime import set_affinity, site_cpus
+
+    set_affinity(site_cpus(config.run, "recorder"))
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, RECORDER_NICE)
+    except OSError as exc:  # raising one's own nice value is always allowed; be safe anyway
+        log.warning("recorder: could not lower its priority (%s)", exc)
+
+
 def main(config, name: str = "recorder") -> int:
     from dashboards.record import open_sink
 
+    if config.run.clock == "realtime":
+        _step_aside(config)
     rt = ServiceRuntime(config, name)
     rt.install_signal_handlers()
     live = _Live(config, None)
