@@ -91,7 +91,8 @@ def _pace(pub: StreamPublisher, pose, n: int, start: int, period_s: float) -> No
 
 def measure(n: int, period_s: float = 1e-3) -> dict:
     """Stage stamps of ``n`` poses (after ``WARMUP``) sent every ``period_s``."""
-    config = load_config(None, {"transport.prefix": f"bench{uuid.uuid4().hex[:10]}"})
+    config = load_config(None, {"transport.prefix": f"bench{uuid.uuid4().hex[:10]}",
+                                "run.clock": "realtime"})  # the realtime receive path
     hub = f"tcp/127.0.0.1:{free_port()}"
     pose = _slave_home_pose(config)
     back: dict[int, int] = {}

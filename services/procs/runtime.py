@@ -31,10 +31,11 @@ class Inbox:
     Items are ``(rx_ns, msg, extra_ticks)``. Fed one of two ways:
 
     - *polled* (``source`` a :class:`~services.transport.PolledSubscription`, what
-      :meth:`ServiceRuntime.inbox` builds): Zenoh keeps the samples and the loop thread
+      :meth:`ServiceRuntime.inbox` builds in realtime): Zenoh keeps the samples and the loop thread
       decodes them when it calls :meth:`take`, :meth:`drain` or :meth:`wait` — no callback
       thread, no GIL hand-over per sample (docs/performance.md, "The receive path");
-    - *callback* (``source=None``): the inbox is itself the sink of a Zenoh callback.
+    - *callback* (``source=None``, lockstep): the inbox is itself the sink of a Zenoh
+      callback.
 
     ``channel`` (optional) sits between the network and the decoder: ``channel(payload,
     deliver)`` calls ``deliver(payload, extra_ticks)`` zero or more times, now or later —
@@ -171,7 +172,15 @@ class ServiceRuntime:
               sender: str | None = None) -> Inbox:
         expected = None if sender is None else f"{self.config.cell}/{sender}"
         channel = channel_for(self.config, f"{side}/{stream}", self.name)
-        source = self.transport.subscribe_polled(self.transport.key(side, stream))
+        key = self.transport.key(side, stream)
+        if self.config.run.clock != "realtime":
+            # Lockstep keeps the callback inboxes: its speed is not a deadline, and one
+            # lockstep run through three routers (tests/test_netns.py) stalled once with
+            # polled ones, not understood yet (docs/performance.md, "what changed").
+            inbox = Inbox(expected_type, self.counters, fifo, expected, channel=channel)
+            self.transport.subscribe(key, inbox)
+            return inbox
+        source = self.transport.subscribe_polled(key)
         inbox = Inbox(expected_type, self.counters, fifo, expected, channel=channel,
                       source=source)
         self._polled.append(inbox)

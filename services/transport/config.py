@@ -149,11 +149,13 @@ def apply_runtime(cfg: ZenohConfig) -> None:
     """Choose Zenoh's thread pools for this process (before its first session opens).
 
     ``ZENOH_RUNTIME`` set by the user wins; Zenoh reads it once, when its runtime starts,
-    so a later session of another setting in the same process gets the first one. A router
-    keeps Zenoh's pools whatever ``runtime`` says: it serves many sessions, and with one
-    worker the three-router deployment of tests/test_netns.py stalled.
+    so a later session of another setting in the same process gets the first one. Only
+    peers take it (what was measured: the cell on one machine); a router keeps Zenoh's
+    pools (it serves many sessions, and with one worker the three-router deployment of
+    tests/test_netns.py stalled), and so does a client of routers (one lockstep run of
+    that deployment stalled once with the single worker and polled inboxes together).
     """
-    if cfg.runtime == "single_worker" and cfg.mode != "router":
+    if cfg.runtime == "single_worker" and cfg.mode == "peer":
         os.environ.setdefault("ZENOH_RUNTIME", SINGLE_WORKER_RUNTIME)
 
 
