@@ -183,7 +183,7 @@ def main(config, name: str) -> int:
             else:
                 peers.pull()
                 item = peers.at(1 << 62)
-            sample, used = None, None
+            sample, used, echo_tick = None, None, None
             if item is not None:
                 rx_ns, used, _ = item
                 echo_tick = used.tick
@@ -206,7 +206,9 @@ def main(config, name: str) -> int:
             pose_pub.put(make_pose())
             resender.sent((torque_pub, make_torque), (pose_pub, make_pose))
             stats.end()
-            _report(rt, master, tick, out, None if used is None else used.tick, stats.last())
+            # The age reported is the one the watchdog judged: in realtime on this loop's
+            # clock (the sites' tick counters are not aligned), in lockstep the sender's tick.
+            _report(rt, master, tick, out, echo_tick, stats.last())
             tick += 1
     finally:
         if hold is not None:
