@@ -106,3 +106,20 @@ def test_services_flush_at_different_ticks():
         writer = TelemetryWriter(name, sent.append, batch_ticks=100, phase=i / 4)
         first[name] = writer._limit
     assert sorted(first.values()) == [25, 50, 75, 100]
+
+
+def test_realtime_services_get_a_deeper_control_queue_and_a_short_drop_wait():
+    from services.procs.runtime import REALTIME_TX_QUEUE, _transport_config
+    from services.transport import to_zenoh_config
+
+    cfg = load_config(None, {"run.clock": "realtime"})
+    conf = to_zenoh_config(_transport_config(cfg))
+    assert conf.get_json("transport/link/tx/queue/size/real_time") == "8"
+    assert conf.get_json("transport/link/tx/queue/congestion_control/drop/wait_before_drop") == "100"
+    # The user's overrides win; lockstep keeps Zenoh's defaults.
+    mine = load_config(None, {"run.clock": "realtime", "transport.json5_overrides": {
+        "transport/link/tx/queue/size/real_time": 3}})
+    assert _transport_config(mine).json5_overrides["transport/link/tx/queue/size/real_time"] == 3
+    lockstep = load_config(None, {})
+    assert _transport_config(lockstep) is lockstep.transport
+    assert set(REALTIME_TX_QUEUE) <= set(_transport_config(cfg).json5_overrides)

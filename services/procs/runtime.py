@@ -134,6 +134,24 @@ REALTIME_TELEMETRY_BATCH = 10
 WAKER_PERIOD_S = 0.01
 
 
+#: Zenoh's transmission queue for a realtime loop service (the user's ``json5_overrides``
+#: win). Zenoh's defaults are 2 batches per priority and, when they are full, a DROP put
+#: waits 1 ms before it drops: a loop's put then blocked 1-3 ms whenever Zenoh's worker had
+#: not run for a while. With 8 batches for REAL_TIME and 100 µs, two 10 000-tick realtime
+#: runs gave the controllers 0.21-0.78 % misses against 0.53-1.63 % (docs/performance.md).
+REALTIME_TX_QUEUE = {
+    "transport/link/tx/queue/size/real_time": 8,
+    "transport/link/tx/queue/congestion_control/drop/wait_before_drop": 100,
+}
+
+
+def _transport_config(config):
+    if config.run.clock != "realtime":
+        return config.transport
+    overrides = {**REALTIME_TX_QUEUE, **config.transport.json5_overrides}
+    return config.transport.model_copy(update={"json5_overrides": overrides})
+
+
 class ServiceRuntime:
     """The environment of one service process (see the module docstring)."""
 
@@ -145,7 +163,7 @@ class ServiceRuntime:
         self.side = SIDE_OF[name]
         self.stop = threading.Event()
         self.counters = RejectionCounters()
-        self.transport = Transport(config.transport).open()
+        self.transport = Transport(_transport_config(config)).open()
         self._token = self.transport.declare_presence(self.side, name)
         self.presence = self.transport.watch_presence()
         self.sender_id = f"{config.cell}/{name}"
