@@ -115,7 +115,8 @@ def test_realtime_services_get_a_deeper_control_queue_and_a_short_drop_wait():
     cfg = load_config(None, {"run.clock": "realtime"})
     conf = to_zenoh_config(_transport_config(cfg))
     assert conf.get_json("transport/link/tx/queue/size/real_time") == "8"
-    assert conf.get_json("transport/link/tx/queue/congestion_control/drop/wait_before_drop") == "100"
+    drop = "transport/link/tx/queue/congestion_control/drop/wait_before_drop"
+    assert conf.get_json(drop) == "100"
     # The user's overrides win; lockstep keeps Zenoh's defaults.
     mine = load_config(None, {"run.clock": "realtime", "transport.json5_overrides": {
         "transport/link/tx/queue/size/real_time": 3}})
