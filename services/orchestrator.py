@@ -48,6 +48,8 @@ class CellRun:
     telemetry_rejected: int = 0
     #: Newest tick received from each service's telemetry (updated while running).
     progress: dict[str, int] = field(default_factory=dict)
+    #: Rows received from each service's telemetry (ticks it reported).
+    rows: dict[str, int] = field(default_factory=dict)
     #: Start (or restart) a service of this run: ``spawn("master")`` (for tests, faults).
     spawn: Callable[[str], subprocess.Popen] | None = None
 
@@ -152,8 +154,10 @@ def run_cell(
         _drain_telemetry(assembler, lock)
     with lock:
         records = assembler.finish()
+        rows = {name: int(f.sum()) for name, f in assembler.filled.items()}
     return CellRun(records, dict(assembler.finals), {k: p.returncode for k, p in procs.items()},
-                   assembler.complete(), time.monotonic() - t0, logs, rejected[0], progress)
+                   assembler.complete(), time.monotonic() - t0, logs, rejected[0], progress,
+                   rows=rows)
 
 
 def _wait_all(procs: dict[str, subprocess.Popen], deadline: float) -> None:

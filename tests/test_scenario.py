@@ -156,3 +156,31 @@ def test_signals_leave_out_rows_a_controller_did_not_fill():
     assert result.passed and result.value == 0.0
     filled["slave"] = np.ones(n, bool)  # the same zeros taken as data: a 750 mm "drift"
     assert not check.evaluate(ctx).passed
+
+
+def test_records_complete_in_realtime_compares_rows_received_with_rows_produced():
+    """Logic only (a stand-in context): the realtime form of ``records_complete``. The real
+    runs are `teleop scenario run NAME --clock realtime` (docs/faults.md)."""
+    from types import SimpleNamespace
+
+    from services.config import load_config
+    from services.scenario.checks_run import RecordsComplete
+
+    def ctx(rows, produced, clock="realtime", complete=False, n=100):
+        finals = {k: {"loop": {"ticks": v}} for k, v in produced.items()}
+        run = SimpleNamespace(rows=rows, finals=finals, complete=complete)
+        return SimpleNamespace(config=load_config(None, {"run.clock": clock}), run=run, n=n)
+
+    every = {"master-hw": 100, "master": 97, "slave": 99, "slave-hw": 100}
+    check = RecordsComplete()
+    assert check.evaluate(ctx(every, every)).passed  # skipped controller ticks are fine
+    lost = dict(every, slave=98)  # one produced row never arrived
+    result = check.evaluate(ctx(lost, every))
+    assert not result.passed and result.value["slave"] == [98, 99]
+    short_hw = dict(every, **{"slave-hw": 90})  # a hardware loop that did not run every tick
+    assert not check.evaluate(ctx(short_hw, short_hw)).passed
+    no_final = {k: v for k, v in every.items() if k != "master"}
+    assert not check.evaluate(ctx(every, no_final)).passed
+    # Lockstep keeps the strict form: every service, every tick.
+    assert not check.evaluate(ctx(every, every, clock="sim", complete=False)).passed
+    assert check.evaluate(ctx(every, every, clock="sim", complete=True)).passed

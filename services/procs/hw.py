@@ -168,7 +168,8 @@ def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, period
             msg = latest if tick - last_cmd_tick <= watchdog else None
             arm.node.apply(_command(msg, arm, state))
             applied, state = state, arm.node.read()
-            joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch))
+            if tick + 1 < arm.n:  # the state after the last tick has no tick to answer in
+                joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch))
             stats.end()
             arm.row(rt, tick, applied, stats.last())
     finally:

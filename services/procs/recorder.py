@@ -73,23 +73,19 @@ class _Live:
             return len(self.asm.finals) == len(SERVICE_FIELDS)
 
 
-#: Beside realtime loops the recorder runs SCHED_IDLE (its threads, Rerun's included,
-#: inherit it): it gets the CPU only when nothing else wants it, so it never delays the
-#: Zenoh threads that carry the control samples. It has a backlog to catch up with; the
-#: loops do not. Where SCHED_IDLE is refused, nice 10 (measured: not enough on 2 cores).
+#: Nice value of the recorder beside realtime loops (its threads, Rerun's included,
+#: inherit it): it yields the CPU to the loop services' Zenoh threads (nice −10). It has a
+#: backlog to catch up with; the loops do not. SCHED_IDLE was measured too and did no
+#: better for the loops (docs/recording.md), and a starved recorder may not finish its
+#: recording in time, so nice 10 it is.
 RECORDER_NICE = 10
 
 
 def _step_aside(config) -> None:
-    """SCHED_IDLE (or nice 10), and the CPUs of ``run.cpu_affinity["recorder"]`` if given."""
+    """Nice 10, and the CPUs of ``run.cpu_affinity["recorder"]`` if given."""
     from services.procs.realtime import set_affinity, site_cpus
 
     set_affinity(site_cpus(config.run, "recorder"))
-    try:
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-        return
-    except (AttributeError, OSError) as exc:
-        log.info("recorder: SCHED_IDLE refused (%s); lowering its nice value instead", exc)
     try:
         os.setpriority(os.PRIO_PROCESS, 0, RECORDER_NICE)
     except OSError as exc:  # raising one's own nice value is always allowed; be safe anyway

@@ -9,6 +9,7 @@ from pydantic import Field, NonNegativeInt
 
 from services.faults import expected_injections
 from services.faults.counts import DECODE_REASONS
+from services.procs import SERVICES
 from services.scenario.assert_base import AssertionResult, Base
 
 __all__ = ["ProcessesOk", "RecordsComplete", "RejectionsMatch"]
@@ -50,12 +51,28 @@ class RejectionsMatch(Base):
 
 
 class RecordsComplete(Base):
-    """Every service reported every tick of the run."""
+    """Nothing was lost between the services and the records.
+
+    Lockstep: every service reported every tick of the run. Realtime: a controller skips
+    the ticks it could not answer in time, so "complete" means every row a service says it
+    produced (its final ``loop.ticks``) arrived, and each hardware loop ran every tick; the
+    value is ``{service: [rows received, rows produced]}``.
+    """
 
     kind: Literal["records_complete"] = "records_complete"
 
     def evaluate(self, ctx) -> AssertionResult:
-        return self.result(bool(ctx.run.complete), bool(ctx.run.complete), True)
+        if ctx.config.run.clock != "realtime":
+            return self.result(bool(ctx.run.complete), bool(ctx.run.complete), True)
+        value, ok = {}, True
+        for name in SERVICES:
+            produced = (ctx.run.finals.get(name, {}).get("loop") or {}).get("ticks")
+            received = ctx.run.rows.get(name, 0)
+            value[name] = [received, produced]
+            ok &= produced is not None and received == produced
+            if name.endswith("-hw"):
+                ok &= produced == ctx.n
+        return self.result(bool(ok), value, "received == produced; hardware: every tick")
 
 
 class ProcessesOk(Base):
