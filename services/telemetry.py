@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from services.records import Records, Transition
+from services.records import Records, Transition, record_fields
 from sim_hw.scenarios import PHASES
 
 __all__ = [
@@ -44,12 +44,16 @@ SERVICE_FIELDS: dict[str, tuple[str, ...]] = {
 }
 
 
-#: Fields that hold integers (codes, counts, ticks, ns); every other field is float64.
-INT_FIELDS = frozenset({"phase_code", "state_m", "state_s", "age_m", "age_s", "loop_ns"})
-
 #: Per-tick loop timing ``[period_ns, compute_ns]`` that every service adds to its rows;
 #: kept beside the records (it differs run to run), logged by the recorder.
 LOOP_FIELD = "loop_ns"
+
+#: Fields that hold integers: those of integer dtype in the records, the phase code and the
+#: loop timing; every other field is float64.
+INT_FIELDS = frozenset(
+    {k for k, (_, dtype) in record_fields(0, 0).items() if np.dtype(dtype).kind == "i"}
+    | {"phase_code", LOOP_FIELD}
+)
 
 
 @dataclass

@@ -11,9 +11,14 @@ spawns this file again as an echo peer that connects to it, and measures the rou
 - ``channel``: a ``RingChannel`` handler drained by a blocking ``recv()`` in the caller
   (``recv`` has no timeout: if the echo peer died, this mode would hang).
 
+For the paced series it also reports the pinging process's CPU per round trip
+(``getrusage``: all its threads, Zenoh's included). ``--runtime single_worker`` runs both
+processes with ``services.transport.config.SINGLE_WORKER_RUNTIME`` (``ZENOH_RUNTIME``),
+``--runtime zenoh_default`` with Zenoh's own pools; without the flag the environment decides.
+
 Usage: ``teleop bench --only zenoh``, or
-``/work/venv/bin/python benchmarks/bench_zenoh_raw.py [--quick] [--json]`` (a thin wrapper of
-this module; the echo peer is ``python -m services.bench.zenoh_raw --echo ...``).
+``/work/venv/bin/python benchmarks/bench_zenoh_raw.py [--quick] [--json] [--runtime R]``
+(a thin wrapper of this module; the echo peer is ``python -m services.bench.zenoh_raw --echo ...``).
 ``run(quick)`` returns a dict of figures (microseconds) for use by other tools.
 """
 
@@ -22,6 +27,8 @@ from __future__ import annotations
 import argparse
 import importlib.metadata
 import json
+import os
+import resource
 import socket
 import subprocess
 import sys
@@ -186,14 +193,22 @@ def run_mode(mode: str, n: int) -> dict[str, object]:
             raise TimeoutError("echo peer's subscriber never matched")
         _ping_series(pub, receiver, 100, 0, 0.0)  # warm-up
         b2b = _ping_series(pub, receiver, n, 1_000, 0.0)
+        cpu0 = _cpu_s()
         paced = _ping_series(pub, receiver, n, 1_000 + n, 1e-3)
+        paced_cpu_us = (_cpu_s() - cpu0) / n * 1e6
         receiver.close()
         put_us = _measure_put_cost_us(session.declare_publisher(f"{prefix}/sink"), 10_000)
     finally:
         peer.stdin.close()
         peer.wait(timeout=10)
         session.close()
-    return {"back_to_back": _stats(b2b), "paced_1khz": _stats(paced), "put_us": put_us}
+    return {"back_to_back": _stats(b2b), "paced_1khz": _stats(paced), "put_us": put_us,
+            "paced_cpu_us_per_round_trip": paced_cpu_us}
+
+
+def _cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
 
 
 def run(quick: bool = True, modes: tuple[str, ...] = RECEIVE_MODES) -> dict[str, object]:
@@ -221,6 +236,7 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
             figures[f"{mode}_{short}_p50_us"] = s["p50_us"]
             figures[f"{mode}_{short}_p99_us"] = s["p99_us"]
         figures[f"{mode}_put_no_subscriber_us"] = res[mode]["put_us"]
+        figures[f"{mode}_paced_cpu_us_per_rt"] = res[mode]["paced_cpu_us_per_round_trip"]
     return {"zenoh_raw_rtt": entry(
         figures, "indirect_paced_p50_us", REFERENCE_PACED_P50_US, "µs",
         "teleop bench --only zenoh",
@@ -238,7 +254,8 @@ def _print(results: dict[str, object]) -> None:
                 f"{mode:9s} {series:12s} n={s['n']:5d} p50={s['p50_us']:7.1f} us "
                 f"p99={s['p99_us']:7.1f} us max={s['max_us']:8.1f} us"
             )
-        print(f"{mode:9s} put (no subscriber) {r['put_us']:.2f} us")
+        print(f"{mode:9s} put (no subscriber) {r['put_us']:.2f} us; paced CPU "
+              f"{r['paced_cpu_us_per_round_trip']:.0f} us per round trip")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -249,7 +266,16 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="300 round trips per series")
     parser.add_argument("--json", action="store_true", help="print the result dict as JSON")
+    parser.add_argument("--runtime", choices=("single_worker", "zenoh_default"),
+                        help="Zenoh's thread pools for both processes (default: as the "
+                             "environment's ZENOH_RUNTIME says)")
     args = parser.parse_args(argv)
+    if args.runtime == "single_worker":
+        from services.transport.config import SINGLE_WORKER_RUNTIME
+
+        os.environ["ZENOH_RUNTIME"] = SINGLE_WORKER_RUNTIME  # the echo peer inherits it
+    elif args.runtime == "zenoh_default":
+        os.environ.pop("ZENOH_RUNTIME", None)
     res = run(quick=args.quick)
     if args.json:
         print(json.dumps(res, indent=2))

@@ -1,7 +1,8 @@
 """What a service process asks of the OS before a ``--clock realtime`` loop.
 
 Three requests, each configured in ``run`` and each refused cleanly (a warning, the loop
-runs anyway) where the OS does not allow it:
+runs anyway) where the OS does not allow it (plus, always: ``gc.freeze()`` after start-up,
+Zenoh's threads at nice −10, and the recorder stepping aside to nice 10):
 
 - ``realtime_priority``: SCHED_FIFO for the loop thread, as ros2_control or a PREEMPT_RT
   deployment would do. All four loops get it (a FIFO hardware loop beside a normal
@@ -28,7 +29,7 @@ import struct
 from services.procs import SIDE_OF
 
 __all__ = ["RealtimeHold", "enter_realtime", "loop_priority", "set_affinity", "site_cpus",
-           "try_realtime_priority"]
+           "step_aside", "try_realtime_priority"]
 
 log = logging.getLogger(__name__)
 
@@ -42,7 +43,7 @@ def try_realtime_priority(priority: int | None) -> bool:
         return False
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (AttributeError, PermissionError, OSError) as exc:
+    except (AttributeError, OSError) as exc:
         log.warning("realtime priority %s refused (%s); running with normal scheduling",
                     priority, exc)
         return False
@@ -82,15 +83,13 @@ def hold_cpu_dma_latency(latency_us: int | None, path: str = DMA_LATENCY_PATH) -
     """Open ``path`` and write the request (a 32-bit int, µs); the fd, or None if refused."""
     if latency_us is None:
         return None
+    fd = None
     try:
         fd = os.open(path, os.O_WRONLY)
-    except OSError as exc:
-        log.warning("cpu_dma_latency %s µs refused (%s); idle CPUs may halt", latency_us, exc)
-        return None
-    try:
         os.write(fd, struct.pack("i", latency_us))
     except OSError as exc:
-        os.close(fd)
+        if fd is not None:
+            os.close(fd)
         log.warning("cpu_dma_latency %s µs refused (%s); idle CPUs may halt", latency_us, exc)
         return None
     return fd
@@ -167,4 +166,23 @@ def enter_realtime(run_config, service: str) -> RealtimeHold:
     _favour_zenoh_threads()
     gc.collect()
     gc.freeze()
+    log.info("%s: realtime %s", service, hold.describe())
     return hold
+
+
+#: Nice value of the recorder beside realtime loops (its threads, Rerun's included,
+#: inherit it): it yields the CPU to the loop services' Zenoh threads (nice −10). It has a
+#: backlog to catch up with; the loops do not. SCHED_IDLE was measured too and did no
+#: better for the loops (docs/recording.md), and a starved recorder may not finish its
+#: recording in time, so nice 10 it is.
+RECORDER_NICE = 10
+
+
+def step_aside(run_config, service: str = "recorder") -> None:
+    """For a process beside realtime loops (the recorder): nice 10, and its CPUs if
+    ``run.cpu_affinity`` names them. Call it before the process starts its threads."""
+    set_affinity(site_cpus(run_config, service))
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, RECORDER_NICE)
+    except OSError as exc:  # raising one's own nice value is always allowed; be safe anyway
+        log.warning("%s: could not lower its priority (%s)", service, exc)

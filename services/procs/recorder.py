@@ -11,7 +11,6 @@ shows up as a counted gap in the recording (``RerunSink.gaps``).
 from __future__ import annotations
 
 import logging
-import os
 import threading
 import time
 
@@ -73,30 +72,12 @@ class _Live:
             return len(self.asm.finals) == len(SERVICE_FIELDS)
 
 
-#: Nice value of the recorder beside realtime loops (its threads, Rerun's included,
-#: inherit it): it yields the CPU to the loop services' Zenoh threads (nice −10). It has a
-#: backlog to catch up with; the loops do not. SCHED_IDLE was measured too and did no
-#: better for the loops (docs/recording.md), and a starved recorder may not finish its
-#: recording in time, so nice 10 it is.
-RECORDER_NICE = 10
-
-
-def _step_aside(config) -> None:
-    """Nice 10, and the CPUs of ``run.cpu_affinity["recorder"]`` if given."""
-    from services.procs.realtime import set_affinity, site_cpus
-
-    set_affinity(site_cpus(config.run, "recorder"))
-    try:
-        os.setpriority(os.PRIO_PROCESS, 0, RECORDER_NICE)
-    except OSError as exc:  # raising one's own nice value is always allowed; be safe anyway
-        log.warning("recorder: could not lower its priority (%s)", exc)
-
-
 def main(config, name: str = "recorder") -> int:
     from dashboards.record import open_sink
+    from services.procs.realtime import step_aside
 
     if config.run.clock == "realtime":
-        _step_aside(config)
+        step_aside(config.run)
     rt = ServiceRuntime(config, name)
     rt.install_signal_handlers()
     live = _Live(config, None)

@@ -71,21 +71,21 @@ class Inbox:
             if self._source is not None and not self._pumping:
                 self._source.wake()  # a late delivery (a delaying channel) ends a wait
 
-    def pump(self) -> None:
-        """Decode what Zenoh kept for this inbox (polled inboxes; the loop thread only)."""
+    def pump(self, first: bytes | None = None) -> None:
+        """Decode ``first`` (a payload already received) and what Zenoh kept for this inbox
+        (polled inboxes; the loop thread only)."""
         source = self._source
         if source is None:
             return
         self._pumping = True
         try:
-            while (payload := source.try_recv()) is not None:
-                self._feed(payload)
+            payload = first if first is not None else source.try_recv()
+            while payload is not None:
+                if not source.is_wake(payload):
+                    self(payload)
+                payload = source.try_recv()
         finally:
             self._pumping = False
-
-    def _feed(self, payload: bytes) -> None:
-        if not self._source.is_wake(payload):
-            self(payload)
 
     def take(self):
         """The next item, or ``None``; never blocks."""
@@ -102,20 +102,16 @@ class Inbox:
         (polled: the runtime's waker ends the wait, so allow it ``WAKER_PERIOD_S`` more)."""
         if self._source is None:
             return self.box.wait(timeout)
-        self.pump()
         if len(self.box):
             return True
+        # No pump first: recv() returns at once when Zenoh holds a sample (then pump drains
+        # the rest), so a take() just before costs no second look at the ring.
         self._wait_until = time.monotonic() + timeout
         payload = self._source.recv()
         self._wait_until = None
         if payload is None:  # the session is closed
             return False
-        self._pumping = True
-        try:
-            self._feed(payload)
-        finally:
-            self._pumping = False
-        self.pump()
+        self.pump(payload)
         return len(self.box) > 0
 
     def wake_if_due(self, now: float) -> None:

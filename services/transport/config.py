@@ -9,7 +9,6 @@ docs/transport.md.
 from __future__ import annotations
 
 import json
-import logging
 import os
 import re
 from typing import Any, Literal
@@ -22,13 +21,11 @@ from services.transport.keys import validate_chunks
 __all__ = ["ENDPOINT_PROTOCOLS", "SINGLE_WORKER_RUNTIME", "ZenohConfig", "apply_runtime",
            "to_zenoh_config", "validate_endpoint"]
 
-log = logging.getLogger(__name__)
-
 #: ``ZENOH_RUNTIME`` for ``runtime="single_worker"``: every internal pool of Zenoh (tx, rx,
 #: acceptor, net) handed over to one app runtime with one worker thread. On the 2-core
-#: machine a paced ping-pong costs ~100 µs of CPU per round trip with it against 130-155
-#: µs with Zenoh's default pools, and its RTT p50 drops from 225-260 to ~160 µs: a sample
-#: no longer hops between tx, rx and acceptor threads (docs/performance.md).
+#: machine a paced ping-pong then costs 97-119 µs of CPU per round trip against 134-163 µs
+#: with Zenoh's default pools, RTT p50 100-174 against 204-269 µs: a sample no longer hops
+#: between tx, rx and acceptor threads (``benchmarks/bench_zenoh_raw.py --runtime``).
 SINGLE_WORKER_RUNTIME = ("(app: (worker_threads: 1), tx: (handover: app), rx: (handover: app),"
                          " acc: (handover: app), net: (handover: app))")
 
