@@ -58,8 +58,10 @@ class StreamPublisher:
         return self._pub.wait_matched(timeout)
 
 
-def joint_state_msg(pub: StreamPublisher, state, clutch: bool = False) -> JointState:
-    fields = pub.header(state.tick)
+def joint_state_msg(pub: StreamPublisher, state, clutch: bool = False,
+                    tick: int | None = None) -> JointState:
+    """``tick``: the site's tick (realtime: on the shared epoch), default the arm's own."""
+    fields = pub.header(state.tick if tick is None else tick)
     flags = JointStateFlags.WRENCH_VALID if state.wrench.any() else JointStateFlags.NONE
     if clutch:
         flags |= JointStateFlags.CLUTCH

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import random
 import signal
+import time
 
 import numpy as np
 import pytest
@@ -232,23 +233,23 @@ def test_framing_and_anywhere_flips_are_always_rejected():
     assert accepted == 0, "the CRC-32 trailer rejects every single-bit flip, anywhere"
 
 
-def test_realtime_channel_delays_on_the_wall_clock_and_drops_lost_messages():
-    import threading
-
+def test_realtime_channel_holds_delayed_messages_until_due_and_drops_lost_ones():
     cfg = config_with(Jitter(stream=STREAM, mean_ms=30.0, spread_ms=1.0),
                       Loss(stream=STREAM, probability=1.0, start_tick=10), clock="realtime")
-    channel, got = build_channel(cfg, STREAM, "slave"), threading.Event()
+    channel = build_channel(cfg, STREAM, "slave")
     calls = []
 
     def deliver(payload, extra=0):
         calls.append((header_tick(payload), extra))
-        got.set()
 
     channel(pose_bytes(12), deliver)  # lost
     channel(pose_bytes(1), deliver)   # due in ~30 ms
-    assert calls == []
-    assert got.wait(10.0)
-    assert calls == [(1, 0)]
+    channel.release(deliver)
+    assert calls == [] and channel.next_due is not None
+    while channel.next_due is not None and time.monotonic() < channel.next_due:
+        time.sleep(0.001)
+    channel.release(deliver)  # the receiving loop's next look at its inbox
+    assert calls == [(1, 0)] and channel.next_due is None
 
 
 def test_process_fault_fires_once_and_not_in_a_restarted_process(monkeypatch):

@@ -25,6 +25,7 @@ from teleop_core.messages import (
     PeerPose,
     SafetyState,
     SanityLimits,
+    SiteClock,
     Status,
     TorqueCommand,
     TorqueMode,
@@ -132,7 +133,18 @@ def loop_stats(draw) -> LoopStats:
     )
 
 
-messages = st.one_of(joint_states(), torque_commands(), peer_poses(), statuses(), loop_stats())
+@st.composite
+def site_clocks(draw) -> SiteClock:
+    return SiteClock(
+        **draw(headers()),
+        epoch_unix_ns=draw(st.integers(0, 2**64 - 1)),
+        period_ns=draw(st.integers(1, 10**9)),
+        started=draw(st.booleans()),
+    )
+
+
+messages = st.one_of(joint_states(), torque_commands(), peer_poses(), statuses(), loop_stats(),
+                     site_clocks())
 
 # ---------------------------------------------------------------------------- round trips
 
@@ -174,7 +186,7 @@ def test_peer_pose_round_trip(msg):
 
 
 @ROUND_TRIP
-@given(st.one_of(statuses(), loop_stats()))
+@given(st.one_of(statuses(), loop_stats(), site_clocks()))
 def test_json_bodied_round_trip(msg):
     _check_round_trip(msg)
 
@@ -199,6 +211,8 @@ VALID = {
     LoopStats: dict(
         _H, ticks=10, period_p50_us=1000.0, period_p99_us=1100.0, compute_p50_us=80.0
     ),
+    SiteClock: dict(_H, epoch_unix_ns=1_765_000_000_000_000_000, period_ns=1_000_000,
+                    started=True),
 }
 
 
@@ -277,6 +291,8 @@ SAME_WAY = [
     (LoopStats, {"period_p50_us": -1.0}, "out_of_range"),
     (LoopStats, {"ticks": -1}, "out_of_range"),
     (LoopStats, {"rejected": {"stale": 2**63}}, "out_of_range"),
+    (SiteClock, {"period_ns": 0}, "out_of_range"),
+    (SiteClock, {"epoch_unix_ns": -1}, "out_of_range"),
 ]
 
 
@@ -351,7 +367,7 @@ def test_version_and_type_bytes(cls):
     data = valid_bytes(cls)
     for version in (0, 1, 3, 255):
         assert reason(patched(data, 2, bytes([version]))) == "wrong_version"
-    for type_id in (0, 6, 255):
+    for type_id in (0, 7, 255):
         assert reason(patched(data, 3, bytes([type_id]))) == "wrong_type"
     other = PeerPose if cls is not PeerPose else JointState
     assert reason(data, other) == "wrong_type"

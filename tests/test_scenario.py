@@ -179,6 +179,12 @@ def test_records_complete_in_realtime_compares_rows_received_with_rows_produced(
     assert not result.passed and result.value["slave"] == [98, 99]
     short_hw = dict(every, **{"slave-hw": 90})  # a hardware loop that did not run every tick
     assert not check.evaluate(ctx(short_hw, short_hw)).passed
+    # ... unless it joined at tick 6 (a restart) and reports 4 ticks skipped (stopped)
+    joined = ctx(short_hw, short_hw)
+    joined.run.finals["slave-hw"]["loop"].update(first_tick=6, skipped_ticks=4)
+    assert check.evaluate(joined).passed
+    joined.run.finals["slave-hw"]["loop"].update(skipped_ticks=3)
+    assert not check.evaluate(joined).passed
     no_final = {k: v for k, v in every.items() if k != "master"}
     assert not check.evaluate(ctx(every, no_final)).passed
     # Lockstep keeps the strict form: every service, every tick.

@@ -19,7 +19,9 @@ plainly (or as a tombstone if the tick was lost or corrupted), so the receivers'
 counters equal the injections. Streams other than ``*/pose`` get no tombstones and no
 delays in lockstep (their loops ignore ``extra_ticks``).
 
-Realtime: a :class:`_Scheduler` thread delivers delayed copies on the wall clock; a lost
+Realtime: delayed copies are held until due and handed over by the receiving loop itself
+(``release``, at its next look at the inbox; a blocked wait is ended by the runtime's waker
+thread when one falls due); a lost
 message is simply not delivered; a reordered (held back) one arrives after newer ones and
 is counted ``out_of_order`` by the receiver's filter.
 """
@@ -113,34 +115,15 @@ class _SimChannel:
                 deliver(payload, extra)
 
 
-class _Scheduler:
-    """A thread that calls ``deliver(payload, 0)`` at due wall-clock times (FIFO on ties)."""
-
-    def __init__(self) -> None:
-        self._heap: list = []
-        self._order = itertools.count()
-        self._cond = threading.Condition()
-        threading.Thread(target=self._run, daemon=True, name="faults-scheduler").start()
-
-    def at(self, due: float, deliver, payload: bytes) -> None:
-        with self._cond:
-            heapq.heappush(self._heap, (due, next(self._order), deliver, payload))
-            self._cond.notify()
-
-    def _run(self) -> None:
-        while True:
-            with self._cond:
-                while not self._heap or self._heap[0][0] > time.monotonic():
-                    timeout = None if not self._heap else self._heap[0][0] - time.monotonic()
-                    self._cond.wait(timeout)
-                _, _, deliver, payload = heapq.heappop(self._heap)
-            deliver(payload, 0)
-
-
 class _RealtimeChannel:
+    """Delayed copies wait here until the receiving loop's next look at its inbox after
+    they fall due (:meth:`release`, from ``Inbox.pump``): no thread of its own, so a
+    delivery never waits for the GIL or the CPU behind the loop that will use it."""
+
     def __init__(self, plan: StreamPlan, trigger=None) -> None:
         self.plan, self.trigger = plan, trigger
-        self._scheduler: _Scheduler | None = None
+        self._held: list = []  # heap of (due monotonic s, order, payload)
+        self._order = itertools.count()
         self._lock = threading.Lock()
         self._t0 = time.monotonic()
 
@@ -148,9 +131,23 @@ class _RealtimeChannel:
         if delay_s <= 0.0:
             deliver(payload, 0)
             return
-        if self._scheduler is None:
-            self._scheduler = _Scheduler()
-        self._scheduler.at(time.monotonic() + delay_s, deliver, payload)
+        heapq.heappush(self._held, (time.monotonic() + delay_s, next(self._order), payload))
+
+    @property
+    def next_due(self) -> float | None:
+        """When the next held message falls due (monotonic s), or None."""
+        with self._lock:
+            return self._held[0][0] if self._held else None
+
+    def release(self, deliver) -> None:
+        """Deliver every held message that is due, in due order (FIFO on ties)."""
+        now = time.monotonic()
+        due = []
+        with self._lock:
+            while self._held and self._held[0][0] <= now:
+                due.append(heapq.heappop(self._held)[2])
+        for payload in due:
+            deliver(payload, 0)
 
     def __call__(self, payload: bytes, deliver) -> None:
         tick = _untouched(self, payload, deliver)

@@ -8,8 +8,9 @@ publish ``hw/torque_cmd`` and this side's ``pose``.
 In lockstep a controller waits for the peer pose of tick k − d while the peer is present;
 when the peer's liveliness token is gone it stops waiting, the pose goes stale and the
 safety machine moves to HOLD/FADE after ``safety.stale_ticks`` ticks, exactly as the
-one-process reference would with the peer silent. In realtime the age of the peer pose is
-measured on the receiver's clock (no clock sync between machines).
+one-process reference would with the peer silent. In realtime the two sites' ticks share one
+epoch (services/procs/site_clock.py), so the age of the peer pose is its tick difference as
+in lockstep, and at least the time since it arrived (``_realtime_age``).
 """
 
 from __future__ import annotations
@@ -187,9 +188,8 @@ def main(config, name: str) -> int:
             if item is not None:
                 rx_ns, used, _ = item
                 echo_tick = used.tick
-                if not lockstep:  # age on the receiver's clock, as ticks of this loop
-                    age = (time.monotonic_ns() - rx_ns) // period_ns
-                    echo_tick = tick - max(int(age), 0) - 1
+                if not lockstep:
+                    echo_tick = tick - _realtime_age(tick, used.tick, rx_ns, period_ns)
                 sample = sample_of(used, tick=echo_tick)
             if master:
                 out = node.step(tick, js.q, js.qd, sample,
@@ -206,8 +206,7 @@ def main(config, name: str) -> int:
             pose_pub.put(make_pose())
             resender.sent((torque_pub, make_torque), (pose_pub, make_pose))
             stats.end()
-            # The age reported is the one the watchdog judged: in realtime on this loop's
-            # clock (the sites' tick counters are not aligned), in lockstep the sender's tick.
+            # The age reported is the one the watchdog judged (see _realtime_age).
             _report(rt, master, tick, out, echo_tick, stats.last())
             tick += 1
     finally:
@@ -215,6 +214,15 @@ def main(config, name: str) -> int:
             hold.close()
         rt.close({"loop": stats.summary(), "rejected": rt.counters.snapshot()})
     return 0
+
+
+def _realtime_age(tick: int, sent_tick: int, rx_ns: int, period_ns: int) -> int:
+    """The age the realtime watchdog judges, in ticks: the sites' ticks share one epoch
+    (services/procs/site_clock.py), so ``tick − sent_tick`` is the pose's age network
+    delay included, as in lockstep; at least the time since it arrived, so that silence is
+    caught on this clock alone even if the machines' clocks disagree."""
+    since_rx = (time.monotonic_ns() - rx_ns) // period_ns
+    return max(tick - sent_tick, int(since_rx))
 
 
 def _report(rt: ServiceRuntime, master: bool, tick: int, out, used_tick, loop_ns) -> None:

@@ -7,9 +7,10 @@ same steps in the order apply, read, publish: see ``_run_realtime``).
 * ``--clock sim`` (lockstep): the hardware is the clock of its site. It waits for the
   command of exactly tick k; only when its controller's presence is gone (or nothing comes
   within ``run.lockstep_timeout_s``) does it apply its safe command instead.
-* ``--clock realtime``: the loop runs on the wall clock at ``run.rate_hz``; it applies the
-  newest command, and the hardware watchdog applies the safe command when the newest is
-  older than ``run.hw_watchdog_ticks`` periods.
+* ``--clock realtime``: the loop runs on the wall clock at ``run.rate_hz``, its ticks on the
+  epoch both sites agreed (:mod:`services.procs.site_clock`); it applies the newest
+  command, and the hardware watchdog applies the safe command when the newest is older
+  than ``run.hw_watchdog_ticks`` periods.
 
 Safe command: zero torque on the (counterbalanced) master; on the slave a joint hold with
 gravity compensation is not available to the hardware, so it brakes (holds position) —
@@ -27,6 +28,7 @@ from services.nodes import build
 from services.procs import required_services
 from services.procs.realtime import enter_realtime
 from services.procs.runtime import ServiceRuntime
+from services.procs.site_clock import SiteClockSync, first_tick
 from services.procs.timing import LoopStats, Pacer
 from services.telemetry import phase_code
 from services.wire import joint_state_msg
@@ -143,24 +145,29 @@ def _run_lockstep(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, contro
         arm.row(rt, tick, state, stats.last())
 
 
-def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, period_ns) -> None:
+def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock) -> dict:
     """At each deadline: apply the newest command, step, read, and publish the state last.
 
     The state goes out as the loop goes to sleep, so that Zenoh's thread sends it at once
     and the controller has the rest of the period to answer: the command applied at the
-    next deadline is then the answer to this state (no tick of extra delay).
+    next deadline is then the answer to this state (no tick of extra delay). Ticks are
+    those of the sites' shared epoch (:mod:`services.procs.site_clock`); returns where this
+    loop started on that timeline and the ticks it skipped.
     """
+    period_ns = clock.period_ns
+    epoch = clock.agree(rt.config.run.startup_timeout_s)
+    first = first_tick(epoch, time.time_ns(), period_ns)
     hold = enter_realtime(rt.config.run, rt.name)
-    pacer = Pacer(period_ns)
+    pacer = Pacer(period_ns, clock.to_monotonic_ns(epoch), first)
     watchdog = rt.config.run.hw_watchdog_ticks
     last_cmd_tick, latest = -(10**9), None
     state = arm.node.read()
-    joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch))
+    joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch, tick=first))
     try:
-        for tick in range(arm.n):
-            if rt.stop.is_set():
+        while not rt.stop.is_set():
+            tick = pacer.wait()
+            if tick >= arm.n:
                 break
-            pacer.wait()
             stats.begin()
             item = inbox.take()
             if item is not None:
@@ -169,11 +176,13 @@ def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, period
             arm.node.apply(_command(msg, arm, state))
             applied, state = state, arm.node.read()
             if tick + 1 < arm.n:  # the state after the last tick has no tick to answer in
-                joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch))
+                joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch, tick=tick + 1))
+            clock.announce(tick)
             stats.end()
             arm.row(rt, tick, applied, stats.last())
     finally:
         hold.close()
+    return {"epoch_unix_ns": epoch, "first_tick": first, "skipped_ticks": pacer.skipped}
 
 
 def main(config, name: str) -> int:
@@ -187,6 +196,8 @@ def main(config, name: str) -> int:
     inbox = rt.inbox(rt.side, "hw/torque_cmd", TorqueCommand, fifo=lockstep, sender=controller)
     period_ns = round(1e9 / config.run.rate_hz)
     stats = LoopStats(None if lockstep else period_ns)
+    clock = None if lockstep else SiteClockSync(rt, period_ns)
+    timeline: dict = {}
     rt.wait_for([controller], config.run.startup_timeout_s)
     rt.wait_for(required_services(config), config.run.startup_timeout_s)
     joint_pub.wait_matched(config.run.startup_timeout_s)
@@ -194,9 +205,9 @@ def main(config, name: str) -> int:
         if lockstep:
             _run_lockstep(rt, arm, joint_pub, inbox, stats, controller)
         else:
-            _run_realtime(rt, arm, joint_pub, inbox, stats, period_ns)
+            timeline = _run_realtime(rt, arm, joint_pub, inbox, stats, clock)
     finally:
-        final = {"loop": stats.summary(), "rejected": rt.counters.snapshot()}
+        final = {"loop": {**stats.summary(), **timeline}, "rejected": rt.counters.snapshot()}
         rt.close(final)
         arm.node.arm.close()
     return 0

@@ -53,6 +53,7 @@ class Inbox:
         self.box = FifoMailbox(maxlen) if fifo else LatestMailbox()
         self._lock = threading.Lock()
         self._channel = channel
+        self._release = getattr(channel, "release", None)  # a realtime delaying channel
         self._source = source
         self._pumping = False
         self._wait_until: float | None = None
@@ -84,6 +85,8 @@ class Inbox:
                 if not source.is_wake(payload):
                     self(payload)
                 payload = source.try_recv()
+            if self._release is not None:
+                self._release(self.deliver)
         finally:
             self._pumping = False
 
@@ -115,9 +118,13 @@ class Inbox:
         return len(self.box) > 0
 
     def wake_if_due(self, now: float) -> None:
-        """Called by the runtime's waker thread: end a :meth:`wait` that has timed out."""
+        """Called by the runtime's waker thread: end a :meth:`wait` that has timed out, or
+        one that a delayed message (held by the channel) is now due to end."""
         until = self._wait_until
-        if until is not None and now >= until and self._source is not None:
+        if until is None or self._source is None:
+            return
+        due = None if self._release is None else self._channel.next_due
+        if now >= until or (due is not None and now >= due):
             self._source.wake()
 
 

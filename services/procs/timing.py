@@ -16,23 +16,43 @@ SPIN_NS = 0
 
 
 class Pacer:
-    """Wall-clock deadlines every ``period_ns``; ``wait()`` returns at the next deadline."""
+    """Tick ``k`` is due at ``start_ns + k * period_ns`` (monotonic); ``wait()`` sleeps until
+    the next tick is due and returns it.
 
-    def __init__(self, period_ns: int) -> None:
+    The ticks stay on the wall-clock timeline (both sites' loops share one epoch:
+    services/procs/site_clock.py). A loop up to ``max_behind`` periods late runs the late
+    ticks back to back (the simulated world keeps wall time); later than that — the process
+    was stopped or starved — it skips to the tick due now and counts the ticks it skipped
+    (``skipped``): the world paused, as a frozen process's world does.
+    """
+
+    def __init__(self, period_ns: int, start_ns: int | None = None, first_tick: int = 0,
+                 max_behind: int = 5) -> None:
         self.period_ns = period_ns
-        self._next = time.monotonic_ns() + period_ns
+        self.start_ns = time.monotonic_ns() + period_ns if start_ns is None else start_ns
+        self.tick = first_tick
+        self.max_behind = max_behind
+        self.skipped = 0
 
-    def wait(self) -> None:
+    @property
+    def _next(self) -> int:
+        """The deadline of the next tick (monotonic ns)."""
+        return self.start_ns + self.tick * self.period_ns
+
+    def wait(self) -> int:
         target = self._next
         now = time.monotonic_ns()
         if target - now > SPIN_NS:
             time.sleep((target - now - SPIN_NS) / 1e9)
         while time.monotonic_ns() < target:
             pass
-        self._next = target + self.period_ns
-        now = time.monotonic_ns()
-        if now > self._next:  # overran a whole period: do not try to catch up in a burst
-            self._next = now + self.period_ns
+        behind = (now - target) // self.period_ns
+        if behind > self.max_behind:
+            self.tick += behind
+            self.skipped += behind
+        tick = self.tick
+        self.tick += 1
+        return tick
 
 
 class LoopStats:

@@ -55,8 +55,10 @@ class RecordsComplete(Base):
 
     Lockstep: every service reported every tick of the run. Realtime: a controller skips
     the ticks it could not answer in time, so "complete" means every row a service says it
-    produced (its final ``loop.ticks``) arrived, and each hardware loop ran every tick; the
-    value is ``{service: [rows received, rows produced]}``.
+    produced (its final ``loop.ticks``) arrived, and each hardware loop ran every tick from
+    where it joined the sites' timeline (``loop.first_tick``: 0, or later after a restart)
+    except the ticks it reports skipped (``loop.skipped_ticks``: its process was stopped);
+    the value is ``{service: [rows received, rows produced]}``.
     """
 
     kind: Literal["records_complete"] = "records_complete"
@@ -66,12 +68,14 @@ class RecordsComplete(Base):
             return self.result(bool(ctx.run.complete), bool(ctx.run.complete), True)
         value, ok = {}, True
         for name in SERVICES:
-            produced = (ctx.run.finals.get(name, {}).get("loop") or {}).get("ticks")
+            loop = ctx.run.finals.get(name, {}).get("loop") or {}
+            produced = loop.get("ticks")
             received = ctx.run.rows.get(name, 0)
             value[name] = [received, produced]
             ok &= produced is not None and received == produced
             if name.endswith("-hw"):
-                ok &= produced == ctx.n
+                due = ctx.n - loop.get("first_tick", 0) - loop.get("skipped_ticks", 0)
+                ok &= produced == due
         return self.result(bool(ok), value, "received == produced; hardware: every tick")
 
 

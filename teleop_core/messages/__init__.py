@@ -23,7 +23,7 @@ from teleop_core.messages.filter import FilterResult, StreamFilter
 from teleop_core.messages.header import SCHEMA_VERSION, SUPPORTED_VERSIONS, MessageBase
 from teleop_core.messages.limits import DEFAULT_LIMITS, SanityLimits
 from teleop_core.messages.receive import receive
-from teleop_core.messages.reports import LoopStats, Status
+from teleop_core.messages.reports import LoopStats, SiteClock, Status
 from teleop_core.messages.safety_state import SafetyState
 from teleop_core.messages.schemas import JointState, PeerPose, TorqueCommand
 from teleop_core.messages.wire_enums import JointStateFlags, PeerCommand, TorqueMode
@@ -48,6 +48,7 @@ __all__ = [
     "RejectionCounters",
     "SafetyState",
     "SanityLimits",
+    "SiteClock",
     "Status",
     "StreamFilter",
     "TorqueCommand",

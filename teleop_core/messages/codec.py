@@ -37,11 +37,12 @@ from teleop_core.messages.layout import (
     TYPE_JOINT_STATE,
     TYPE_LOOP_STATS,
     TYPE_PEER_POSE,
+    TYPE_SITE_CLOCK,
     TYPE_STATUS,
     TYPE_TORQUE_COMMAND,
 )
 from teleop_core.messages.limits import DEFAULT_LIMITS, SanityLimits
-from teleop_core.messages.reports import LoopStats, Status
+from teleop_core.messages.reports import LoopStats, SiteClock, Status
 from teleop_core.messages.schemas import JointState, PeerPose, TorqueCommand
 from teleop_core.messages.wire_header import read_header
 
@@ -54,6 +55,7 @@ MESSAGE_TYPES: dict[int, type[MessageBase]] = {
     TYPE_PEER_POSE: PeerPose,
     TYPE_STATUS: Status,
     TYPE_LOOP_STATS: LoopStats,
+    TYPE_SITE_CLOCK: SiteClock,
 }
 
 _ENCODERS: dict[type, Callable[[MessageBase], bytes]] = {
@@ -62,6 +64,7 @@ _ENCODERS: dict[type, Callable[[MessageBase], bytes]] = {
     PeerPose: encode_peer_pose,
     Status: lambda m: encode_json_body(m, TYPE_STATUS),
     LoopStats: lambda m: encode_json_body(m, TYPE_LOOP_STATS),
+    SiteClock: lambda m: encode_json_body(m, TYPE_SITE_CLOCK),
 }
 
 _DECODERS: dict[int, Callable[[bytes, dict, SanityLimits], MessageBase]] = {
@@ -70,6 +73,7 @@ _DECODERS: dict[int, Callable[[bytes, dict, SanityLimits], MessageBase]] = {
     TYPE_PEER_POSE: decode_peer_pose,
     TYPE_STATUS: lambda b, h, lim: decode_json_body(b, h, Status, lim),
     TYPE_LOOP_STATS: lambda b, h, lim: decode_json_body(b, h, LoopStats, lim),
+    TYPE_SITE_CLOCK: lambda b, h, lim: decode_json_body(b, h, SiteClock, lim),
 }
 
 for _type_id, _cls in MESSAGE_TYPES.items():

@@ -25,6 +25,7 @@ __all__ = [
     "TYPE_JOINT_STATE",
     "TYPE_LOOP_STATS",
     "TYPE_PEER_POSE",
+    "TYPE_SITE_CLOCK",
     "TYPE_STATUS",
     "TYPE_TORQUE_COMMAND",
 ]
@@ -37,6 +38,7 @@ TYPE_TORQUE_COMMAND: Final = 2
 TYPE_PEER_POSE: Final = 3
 TYPE_STATUS: Final = 4
 TYPE_LOOP_STATS: Final = 5
+TYPE_SITE_CLOCK: Final = 6
 
 #: Header: magic, schema_version u8, type u8, sender_len u8, reserved 3 bytes (zero),
 #: seq u64, tick i64, stamp_ns u64, sender_id 32 bytes (UTF-8, zero padded).

@@ -1,4 +1,4 @@
-"""The low-rate messages: Status and LoopStats (binary header + JSON body on the wire).
+"""The low-rate messages: Status, LoopStats and SiteClock (binary header + JSON body on the wire).
 
 These are published a few times a second at most, so their body is a small JSON object
 (docs/protocol.md, "JSON-bodied messages"): easy to extend and to read from any language.
@@ -9,12 +9,12 @@ from __future__ import annotations
 
 from typing import Annotated, ClassVar, Final
 
-from pydantic import Field, StrictInt, StrictStr
+from pydantic import Field, StrictBool, StrictInt, StrictStr
 
-from teleop_core.messages.header import MessageBase
+from teleop_core.messages.header import MAX_STAMP_NS, MessageBase
 from teleop_core.messages.safety_state import SafetyState
 
-__all__ = ["MAX_COUNTERS", "MAX_TEXT_CHARS", "Counters", "LoopStats", "Status"]
+__all__ = ["MAX_COUNTERS", "MAX_TEXT_CHARS", "Counters", "LoopStats", "SiteClock", "Status"]
 
 MAX_TEXT_CHARS: Final = 1024
 MAX_COUNTER_NAME_CHARS: Final = 64
@@ -67,3 +67,22 @@ class LoopStats(MessageBase):
     compute_p99_us: DurationUs = 0.0
     deadline_misses: Count = 0
     rejected: Counters = Field(default_factory=dict)
+
+
+class SiteClock(MessageBase):
+    """A realtime hardware loop, a few times a second: the epoch of its tick counter.
+
+    Tick ``k`` of the site runs at ``epoch_unix_ns + k * period_ns`` on the wall clock
+    (``CLOCK_REALTIME``, the one clock two machines can share through NTP or PTP). Before
+    its loop starts the hardware publishes its *proposal* (``started`` false); once
+    started, the epoch it runs on (``started`` true), which a restarted or late peer adopts
+    (services/procs/site_clock.py).
+    """
+
+    TYPE_ID: ClassVar[int] = 6
+    BODY_FIELDS: ClassVar[tuple[str, ...]] = ("epoch_unix_ns", "period_ns", "started")
+
+    epoch_unix_ns: Annotated[StrictInt, Field(ge=0, le=MAX_STAMP_NS)]
+    #: The control period; both sites must run the same one.
+    period_ns: Annotated[StrictInt, Field(ge=1, le=10**9)]
+    started: StrictBool = False

@@ -1,0 +1,91 @@
+"""The sites' shared epoch in realtime (services/procs/site_clock.py) and the pacer on it.
+
+Logic first (the agreement, the first tick of a late joiner, the pacer's catch-up and
+skip rules), then a real realtime cell: four processes over Zenoh, whose two hardware
+loops must report the same epoch and run every tick of it.
+"""
+
+from __future__ import annotations
+
+import time
+import uuid
+
+import pytest
+
+from services.procs.site_clock import EpochAgreement, first_tick
+from services.procs.timing import Pacer
+from teleop_core.messages import SiteClock
+
+P = 1_000_000  # 1 ms
+
+
+def _clock(epoch: int, started: bool, period: int = P) -> SiteClock:
+    return SiteClock(sender_id="c/slave-hw", seq=1, tick=0, stamp_ns=1, epoch_unix_ns=epoch,
+                     period_ns=period, started=started)
+
+
+def test_the_later_proposal_wins_on_both_sides():
+    a, b = EpochAgreement(P, 5 * P), EpochAgreement(P, 9 * P)
+    assert a.epoch() is None  # nothing heard yet
+    a.hear(_clock(9 * P, started=False))
+    b.hear(_clock(5 * P, started=False))
+    assert a.epoch() == b.epoch() == 9 * P
+
+
+def test_a_running_peer_imposes_its_epoch_even_an_earlier_one():
+    late = EpochAgreement(P, 50 * P)  # e.g. a restarted hardware
+    late.hear(_clock(3 * P, started=True))
+    assert late.epoch() == 3 * P
+
+
+def test_different_periods_are_refused_naming_the_field():
+    agreement = EpochAgreement(P, 0)
+    with pytest.raises(ValueError, match=r"run\.rate_hz"):
+        agreement.hear(_clock(0, started=False, period=2 * P))
+
+
+@pytest.mark.parametrize(("now", "expected"), [
+    (-5, 0), (0, 0), (1, 1), (P, 1), (P + 1, 2), (1800 * P + 7, 1801)])
+def test_a_late_joiner_starts_at_the_next_tick_due(now, expected):
+    assert first_tick(0, now, P) == expected
+
+
+def test_pacer_catches_up_a_few_late_ticks_back_to_back():
+    pacer = Pacer(P, start_ns=time.monotonic_ns() - 3 * P)  # three ticks already due
+    assert [pacer.wait() for _ in range(3)] == [0, 1, 2]
+    assert pacer.skipped == 0
+
+
+def test_pacer_skips_to_now_after_a_long_stop_and_counts_it():
+    pacer = Pacer(P, start_ns=time.monotonic_ns() - 200 * P, first_tick=10)
+    tick = pacer.wait()
+    assert tick >= 200 and pacer.skipped == tick - 10
+    assert pacer.wait() == tick + 1
+
+
+def test_pacer_starts_at_its_first_tick_on_the_epoch():
+    start = time.monotonic_ns() + 2 * P
+    pacer = Pacer(P, start_ns=start, first_tick=4)
+    assert pacer.wait() == 4
+    assert time.monotonic_ns() >= start + 4 * P  # not before its deadline
+
+
+def test_both_realtime_hardware_loops_run_on_one_epoch():
+    """Real processes: the two hardware services start at different moments (their
+    pybullet worlds take different times to build) and still report the same epoch, run
+    every tick from 0 and see every row arrive."""
+    from services.config import load_config
+    from services.orchestrator import run_cell
+
+    config = load_config(overrides={
+        "transport.prefix": f"epoch-{uuid.uuid4().hex[:8]}", "run.clock": "realtime",
+        "run.scenario": "free_space", "run.max_ticks": 300,
+    })
+    run = run_cell(config, timeout_s=120)
+    assert run.ok, run.logs
+    loops = {name: run.finals[name]["loop"] for name in ("master-hw", "slave-hw")}
+    assert loops["master-hw"]["epoch_unix_ns"] == loops["slave-hw"]["epoch_unix_ns"]
+    for loop in loops.values():
+        assert loop["first_tick"] == 0
+        assert loop["ticks"] + loop["skipped_ticks"] == 300
+    assert run.rows["master-hw"] == loops["master-hw"]["ticks"]
