@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 from typer.testing import CliRunner
@@ -190,3 +191,92 @@ def test_records_complete_in_realtime_compares_rows_received_with_rows_produced(
     # Lockstep keeps the strict form: every service, every tick.
     assert not check.evaluate(ctx(every, every, clock="sim", complete=False)).passed
     assert check.evaluate(ctx(every, every, clock="sim", complete=True)).passed
+
+
+class _Records:
+    def __init__(self, arrays: dict) -> None:
+        self.arrays, self.n = arrays, len(next(iter(arrays.values())))
+
+    def __getitem__(self, key: str):
+        return self.arrays[key]
+
+
+def _stand_in(clock: str, age_s):
+    """Logic only: a context with the slave's ages and the config of ``clock``."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from services.config import load_config
+
+    records = _Records({"age_s": np.asarray(age_s, dtype=float)})
+    return SimpleNamespace(config=load_config(None, {"run.clock": clock}), n=records.n,
+                           records=records, filled=lambda service: np.ones(records.n, bool))
+
+
+def test_an_assertion_takes_the_form_of_the_runs_clock():
+    """``realtime = {...}`` replaces fields on that clock only; ``skip`` leaves it out."""
+    from services.scenario.checks_values import Signal
+
+    ages = [5] * 90 + [6] * 8 + [40, 41]  # realtime: a stall at the end
+    exact = Signal(quantity="age_s", statistic="all", min=5, max=5,
+                   realtime={"statistic": "median", "min": 5, "max": 7})
+    sim = exact.evaluate_on(_stand_in("sim", ages))
+    assert not sim.passed and sim.value == [5.0, 41.0]  # the lockstep form is exact
+    rt = exact.evaluate_on(_stand_in("realtime", ages))
+    assert rt.passed and rt.value == 5.0 and rt.verdict == "PASS"
+    skipped = Signal(quantity="age_s", max=5, sim={"skip": "realtime only"})
+    result = skipped.evaluate_on(_stand_in("sim", ages))
+    assert result.verdict == "SKIP" and result.ok and result.passed is None
+    assert result.as_json()["skipped"] == "realtime only"
+    assert not skipped.evaluate_on(_stand_in("realtime", ages)).passed
+
+
+@pytest.mark.parametrize(("form", "message"), [
+    ({"maxx": 7}, "realtime: maxx"),
+    ({"statistic": "mode"}, "realtime: statistic"),
+    ({"skip": "why", "max": 3}, "realtime.skip: give only a reason"),
+    ({"skip": ""}, "realtime.skip"),
+])
+def test_a_bad_clock_form_fails_at_load_naming_the_field(tmp_path, form, message):
+    from services.scenario.model import ScenarioError, load_scenario
+
+    inline = "{ " + ", ".join(f"{k} = {json.dumps(v)}" for k, v in form.items()) + " }"
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "bad"\ndescription = "x"\noperator = "free_space"\n'
+                    'max_ticks = 100\n[[assert]]\nkind = "signal"\nquantity = "age_s"\n'
+                    f'max = 5\nrealtime = {inline}\n')
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        load_scenario(path)
+
+
+def test_rejections_are_expected_only_for_the_ticks_the_sender_sent():
+    """Logic only: a realtime controller skips ticks; their messages were never sent, so
+    no injection is expected for them (and a held-back copy may count out_of_order)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from services.config import load_config
+    from services.scenario.checks_run import RejectionsMatch
+
+    dup = {"kind": "duplicate", "stream": "master/pose", "probability": 1.0}
+    hold = {"kind": "reorder", "stream": "master/pose", "probability": 1.0, "by_ticks": 3,
+            "start_tick": 50}
+    n, sent = 100, np.ones(100, bool)
+    sent[10:20] = False  # ten ticks the master controller skipped
+
+    def ctx(clock, counted, impairments=(dup,)):
+        config = load_config(None, {"run.clock": clock, "impairments": list(impairments)})
+        run = SimpleNamespace(finals={"slave": {"rejected": {"duplicate": counted}}})
+        return SimpleNamespace(config=config, n=n, rate_hz=1000.0, run=run,
+                               filled=lambda service: sent if service == "master" else None)
+
+    check = RejectionsMatch(receiver="slave", stream="master/pose", what="duplicate")
+    result = check.evaluate(ctx("realtime", 90))
+    assert result.passed and result.bound == [87, 90]
+    assert not check.evaluate(ctx("realtime", 100)).passed  # 10 copies never sent
+    # held back from tick 50 on: those copies may arrive after newer poses (out_of_order)
+    result = check.evaluate(ctx("realtime", 45, (dup, hold)))
+    assert result.passed and result.bound[0] <= 40 and result.bound[1] == 90
+    assert not check.evaluate(ctx("sim", 45, (dup, hold))).passed  # lockstep stays exact

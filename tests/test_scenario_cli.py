@@ -3,6 +3,7 @@ writes its recording and report."""
 
 from __future__ import annotations
 
+import json
 import uuid
 
 import pytest
@@ -60,3 +61,20 @@ def test_the_clock_override_is_checked_and_reaches_the_config():
     assert sc.clock == "sim"
     assert sc.with_clock("realtime").cell_config().run.clock == "realtime"
     assert sc.cell_config().run.clock == "sim", "the library file itself is unchanged"
+
+
+def test_run_all_runs_the_named_library_scenarios_and_reports_each(tmp_path):
+    out = tmp_path / "all.json"
+    result = CliRunner().invoke(app, ["scenario", "run-all", "--only",
+                                      "delay_rtt50_default_watchdog", "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "PASS delay_rtt50_default_watchdog" in result.output
+    assert "1/1 scenarios passed" in result.output
+    (entry,) = json.loads(out.read_text())
+    assert entry["scenario"] == "delay_rtt50_default_watchdog" and entry["passed"] is True
+
+
+def test_run_all_refuses_an_unknown_name_and_a_bad_clock():
+    assert CliRunner().invoke(app, ["scenario", "run-all", "--only", "nope"]).exit_code == 2
+    bad = CliRunner().invoke(app, ["scenario", "run-all", "--clock", "wall"])
+    assert bad.exit_code == 2 and "clock" in bad.output

@@ -29,6 +29,9 @@ def test_library_scenario_passes(name, tmp_path):
     assert set(data) >= {"scenario", "passed", "assertions", "summary"}
     for a in data["assertions"]:
         assert set(a) >= {"name", "passed", "value", "bound"}
+        if "skipped" in a:  # a form for the other clock only (services/scenario/assert_base)
+            assert a["passed"] is None and a["skipped"], a
+            continue
         assert a["passed"] is (a.get("known_failure") is None), a
     assert data["summary"]["ticks"] > 0 and "metrics" in data["summary"]
 

@@ -20,7 +20,8 @@ DECODE_REASONS = ("undecodable", "wrong_version", "wrong_type", "non_finite", "o
 def expected_injections(impairments, stream: str, receiver: str, rate_hz: float, ticks,
                         size: int = 252) -> Counter:
     """Counts over ``ticks`` of messages of ``stream`` at ``receiver``: ``lost`` (also per
-    kind as ``lost:<kind>``), ``corrupt``, ``duplicate`` (extra copies) and ``delayed``."""
+    kind as ``lost:<kind>``), ``corrupt``, ``duplicate`` (extra copies), ``delayed`` and
+    ``duplicate_delayed`` (the extra copies of delayed messages)."""
     from services.faults.process import ProcessFault
 
     applying = [e for e in impairments
@@ -37,6 +38,8 @@ def expected_injections(impairments, stream: str, receiver: str, rate_hz: float,
         elif d.corrupt:
             out["corrupt"] += 1
         else:
+            delayed = d.extra_ticks(rate_hz) > 0
             out["duplicate"] += d.copies
-            out["delayed"] += int(d.extra_ticks(rate_hz) > 0)
+            out["delayed"] += int(delayed)
+            out["duplicate_delayed"] += d.copies if delayed else 0
     return out

@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 from typing import Literal
 
+import numpy as np
 from pydantic import Field, NonNegativeInt
 
 from services.faults import expected_injections
@@ -23,7 +24,8 @@ class RejectionsMatch(Base):
     non_finite, out_of_range) against the corrupted messages. The injections are recomputed
     from the same pure decision functions over the ticks sent; the bound is the range
     between counting all of them and leaving out the last ``margin_ticks`` (whose messages
-    may arrive after the receiver's final report). The counters are per service, so other
+    may arrive after the receiver's final report). The ticks sent are those the sender
+    reported (a realtime controller skips some). The counters are per service, so other
     streams of the receiver must be clean.
     """
 
@@ -37,10 +39,17 @@ class RejectionsMatch(Base):
         return self.name or f"{self.what} rejections at {self.receiver}"
 
     def evaluate(self, ctx) -> AssertionResult:
-        imps, n, rate = ctx.config.impairments, ctx.n, ctx.rate_hz
-        hi = expected_injections(imps, self.stream, self.receiver, rate, range(n))[self.what]
-        lo = expected_injections(imps, self.stream, self.receiver, rate,
-                                 range(max(n - self.margin_ticks, 0)))[self.what]
+        imps, rate = ctx.config.impairments, ctx.rate_hz
+        sent = np.nonzero(ctx.filled(_sender_of(self.stream)))[0]  # a realtime loop skips
+        kept = sent[:max(sent.size - self.margin_ticks, 0)]
+        everything = expected_injections(imps, self.stream, self.receiver, rate, sent)
+        hi = everything[self.what]
+        early = expected_injections(imps, self.stream, self.receiver, rate, kept)
+        lo = early[self.what]
+        if self.what == "duplicate" and ctx.config.run.clock == "realtime":
+            # Realtime delivers a held-back message and its copies after newer ones: the
+            # filter counts those copies out_of_order, not duplicate.
+            lo -= early["duplicate_delayed"]
         counts = ctx.run.finals.get(self.receiver, {}).get("rejected", {})
         if self.what == "duplicate":
             measured = counts.get("duplicate")
@@ -48,6 +57,13 @@ class RejectionsMatch(Base):
             measured = sum(counts.get(r, 0) for r in DECODE_REASONS) if counts else None
         ok = measured is not None and lo <= measured <= hi
         return self.result(ok, measured, [lo, hi])
+
+
+def _sender_of(stream: str) -> str:
+    """The service that publishes ``stream``: a side's hardware its joint states, its
+    controller the rest (``master/pose`` → ``master``)."""
+    side, _, name = stream.partition("/")
+    return f"{side}-hw" if name == "hw/joint_state" else side
 
 
 class RecordsComplete(Base):

@@ -20,7 +20,7 @@ class Signal(Base):
 
     kind: Literal["signal"] = "signal"
     quantity: str
-    statistic: Literal["max", "min", "mean", "rms", "std", "p2p", "all"] = "max"
+    statistic: Literal["max", "min", "mean", "median", "p99", "rms", "std", "p2p", "all"] = "max"
     max: float | None = None
     min: float | None = None
     window: Window = Field(default_factory=Window)

@@ -1,4 +1,5 @@
-"""``teleop scenario run FILE|NAME [--json PATH]`` and ``teleop scenario list [--json]``.
+"""``teleop scenario run FILE|NAME [--json PATH]``, ``teleop scenario run-all [--clock]
+[--only A,B] [--json PATH]`` (the library, one line each) and ``teleop scenario list``.
 
 Mounted by ``services.cli``: ``app.add_typer(scenario_app, name="scenario")``.
 """
@@ -16,7 +17,7 @@ __all__ = ["scenario_app"]
 scenario_app = typer.Typer(help="Scripted fault and latency injection scenarios.",
                            no_args_is_help=True)
 
-_MARK = {"PASS": "PASS ", "FAIL": "FAIL ", "XFAIL": "XFAIL", "XPASS": "XPASS"}
+_MARK = {"PASS": "PASS ", "FAIL": "FAIL ", "XFAIL": "XFAIL", "XPASS": "XPASS", "SKIP": "SKIP "}
 
 
 def _fmt(value) -> str:
@@ -62,7 +63,9 @@ def run_cmd(
     result = run_scenario(sc, echo=typer.echo if logs else None, record_to=rrd)
     for a in result.assertions:
         line = f"{_MARK[a.verdict]} {a.name}: {_fmt(a.value)} (bound {_fmt(a.bound)})"
-        if a.known_failure:
+        if a.skipped is not None:
+            line = f"{_MARK[a.verdict]} {a.name}: not on clock {sc.clock} ({a.skipped})"
+        elif a.known_failure:
             line += f"  [known failure: {a.known_failure}]"
         typer.echo(line)
     typer.echo("figures: " + _fmt(result.figures))
@@ -79,6 +82,51 @@ def run_cmd(
         typer.echo(f"FAILED: {sc.name}", err=True)
         raise typer.Exit(1)
     typer.echo(f"PASSED: {sc.name}")
+
+
+@scenario_app.command("run-all")
+def run_all_cmd(
+    clock: Annotated[str | None, typer.Option(
+        "--clock", help="Run every scenario on this clock: sim or realtime.")] = None,
+    only: Annotated[str | None, typer.Option(
+        "--only", help="Comma-separated library names (default: all of them).")] = None,
+    json_path: Annotated[Path | None, typer.Option(
+        "--json", help="Write every result here (a list).")] = None,
+) -> None:
+    """Run the library (no recordings): one line per scenario with its failed assertions;
+    exit 1 if any scenario failed. ``--clock realtime`` is how the realtime figures of
+    docs/faults.md are measured."""
+    from services.scenario.model import ScenarioError, library_names, load_scenario
+    from services.scenario.runner import run_scenario
+
+    names = library_names() if only is None else [n.strip() for n in only.split(",") if n]
+    try:
+        scenarios = [load_scenario(n) for n in names]
+        if clock is not None:
+            scenarios = [sc.with_clock(clock) for sc in scenarios]
+    except ScenarioError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    results, failed = [], []
+    for sc in scenarios:
+        result = run_scenario(sc)
+        results.append(result.as_json())
+        bad = [a for a in result.assertions if not a.ok]
+        counted = [a for a in result.assertions if a.skipped is None]
+        mark = "PASS" if result.passed else "FAIL"
+        typer.echo(f"{mark} {sc.name:<29} {len(counted) - len(bad)}/{len(counted)} "
+                   f"({result.run.wall_s:.0f} s)"
+                   + "".join(f"\n       {a.verdict} {a.name}: {_fmt(a.value)} "
+                             f"(bound {_fmt(a.bound)})" for a in bad))
+        if not result.passed:
+            failed.append(sc.name)
+    typer.echo(f"{len(scenarios) - len(failed)}/{len(scenarios)} scenarios passed"
+               + (f"; failed: {', '.join(failed)}" if failed else ""))
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(results, indent=1, default=str) + "\n")
+    if failed:
+        raise typer.Exit(1)
 
 
 @scenario_app.command("list")

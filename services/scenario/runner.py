@@ -88,7 +88,7 @@ def run_scenario(
     rejected = {name: final.get("rejected", {}) for name, final in sorted(run.finals.items())}
     summary = build_summary(run.records, config, loops, rejected)
     ctx = RunContext(scenario, config, run, summary, log)
-    results = [a.evaluate(ctx) for a in scenario.assertions]
+    results = [a.evaluate_on(ctx) for a in scenario.assertions]
     result = ScenarioResult(scenario, config, run, summary, results, log, figures(ctx))
     for sink in sinks:
         sink(result)

@@ -63,6 +63,8 @@ STATISTICS = {
     "rms": lambda x: np.sqrt(np.mean(x * x)),
     "std": np.std,
     "p2p": np.ptp,
+    "median": np.median,
+    "p99": lambda x: np.percentile(x, 99),
 }
 
 
