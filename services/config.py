@@ -96,6 +96,12 @@ class RecorderConfig(BaseModel):
     sinks: SinkConfig = Field(default_factory=SinkConfig)
     recording_id: str | None = None
     batch_ticks: PositiveInt = 500
+    #: Where the recorder takes the telemetry from: ``"direct"``, the services' own
+    #: ``<side>/telemetry/<service>`` keys (a recorder on its own, e.g. ``teleop up``), or
+    #: ``"relay"``, the copy the orchestrator of ``run_cell`` re-publishes on
+    #: ``system/telemetry/relay/all``, so that each loop sends every batch once
+    #: (a second direct consumer cost the controllers 40-70 % more missed periods).
+    telemetry: Literal["direct", "relay"] = "direct"
 
 
 class CellConfig(BaseModel):

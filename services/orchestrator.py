@@ -55,14 +55,24 @@ class CellRun:
 
     @property
     def ok(self) -> bool:
+        """Every service exited 0 and the records are complete (lockstep: every tick of every
+        service; realtime: every row a service produced arrived)."""
         return self.complete and all(code == 0 for code in self.exit_codes.values())
 
 
+#: The orchestrator re-publishes every telemetry batch here for the recorder it started.
+RELAY_STREAM = "telemetry/relay/all"
+
+
 def _service_config(config, hub: str) -> dict:
+    """The services' config: peers of the hub; a recorder takes the orchestrator's relay
+    of the telemetry (``recorder.telemetry``), so each loop sends every batch once."""
     transport = config.transport.model_copy(update={
         "mode": "peer", "connect": [hub], "listen": ["tcp/127.0.0.1:0"],
     })
-    return config.model_copy(update={"transport": transport}).model_dump(mode="json")
+    recorder = config.recorder.model_copy(update={"telemetry": "relay"})
+    return config.model_copy(update={"transport": transport, "recorder": recorder}
+                             ).model_dump(mode="json")
 
 
 def _pump(name: str, stream, sink: list[str], echo: Callable[[str], None] | None) -> None:
@@ -108,12 +118,16 @@ def run_cell(
     rejected = [0]
     progress: dict[str, int] = {}
 
+    relay: list = []  # the recorder's copy of the telemetry (when one runs)
+
     def on_batch(payload: bytes) -> None:
         try:
             batch = decode_batch(payload)
         except ValueError:
             rejected[0] += 1
             return
+        if relay:
+            relay[0].put(payload)
         with lock:
             assembler.add(batch)
             progress[batch.service] = max(progress.get(batch.service, -1),
@@ -133,6 +147,8 @@ def run_cell(
         try:
             if config.recorder.sinks.any and "recorder" not in services:
                 services = ("recorder", *services)
+            if "recorder" in services:
+                relay.append(hub_transport.publisher(hub_transport.key("system", RELAY_STREAM)))
             for name in services:
                 procs[name] = _spawn(name, path, logs, echo)
             run = CellRun(assembler.records, assembler.finals, {}, False, 0.0, logs,
@@ -155,9 +171,21 @@ def run_cell(
     with lock:
         records = assembler.finish()
         rows = {name: int(f.sum()) for name, f in assembler.filled.items()}
+        complete = assembler.complete()
+    if config.run.clock == "realtime":
+        complete = _rows_all_arrived(rows, assembler.finals)
     return CellRun(records, dict(assembler.finals), {k: p.returncode for k, p in procs.items()},
-                   assembler.complete(), time.monotonic() - t0, logs, rejected[0], progress,
-                   rows=rows)
+                   complete, time.monotonic() - t0, logs, rejected[0], progress, rows=rows)
+
+
+def _rows_all_arrived(rows: dict[str, int], finals: dict[str, dict]) -> bool:
+    """Realtime completeness: a controller skips the ticks it could not answer in time, so
+    "complete" means every row each service says it produced (``loop.ticks``) arrived (the
+    scenario assertion ``records_complete`` also checks the hardware loops' ticks)."""
+    from services.procs import SERVICES
+
+    produced = {n: (finals.get(n, {}).get("loop") or {}).get("ticks") for n in SERVICES}
+    return all(produced[n] is not None and rows.get(n) == produced[n] for n in SERVICES)
 
 
 def _wait_all(procs: dict[str, subprocess.Popen], deadline: float) -> None:

@@ -42,3 +42,15 @@ def test_recorder_service_writes_every_tick_and_the_metrics_read_back_equal(tmp_
     assert set(recording.loops) == {"master-hw", "master", "slave", "slave-hw"}
     from_file = build_summary(rec, config, {})["metrics"]
     assert from_file == printed
+
+
+def test_a_cells_recorder_takes_the_orchestrators_relay_of_the_telemetry():
+    """Each loop sends every telemetry batch once: to the orchestrator, which relays it to
+    the recorder it started (the recording test above runs through that relay). A recorder
+    started on its own (``teleop up``) subscribes to the services directly."""
+    from services.config import load_config
+    from services.orchestrator import _service_config
+
+    config = load_config()
+    assert config.recorder.telemetry == "direct"
+    assert _service_config(config, "tcp/127.0.0.1:7447")["recorder"]["telemetry"] == "relay"

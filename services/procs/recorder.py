@@ -82,7 +82,10 @@ def main(config, name: str = "recorder") -> int:
     rt.install_signal_handlers()
     live = _Live(config, None)
     keys = rt.transport.keys
-    rt.transport.subscribe(f"{keys.prefix}/{config.cell}/*/telemetry/*", live)
+    if config.recorder.telemetry == "relay":  # the orchestrator's copy (services/config.py)
+        rt.transport.subscribe(f"{keys.prefix}/{config.cell}/system/telemetry/relay/all", live)
+    else:
+        rt.transport.subscribe(f"{keys.prefix}/{config.cell}/*/telemetry/*", live)
     sink = live.sink = open_sink(config, config.recorder.sinks, config.recorder.recording_id)
     seen: set[str] = set()
     try:
