@@ -3,8 +3,9 @@
 Intervals and durations can be written in ticks or in (milli)seconds, never both:
 ``start_tick``/``end_tick`` or ``start_s``/``end_s``; ``delay_ticks`` or ``delay_ms``.
 Whatever the clock, an interval is evaluated on the **message's tick** (the sender's loop
-time: tick / rate_hz seconds since its tick 0), so loss, corruption and blackouts fall on
-the same messages in both clocks. Durations become ticks in lockstep (``clock = "sim"``)
+time: tick / rate_hz seconds since tick 0; in realtime both sites' ticks share one epoch,
+services/procs/site_clock.py), so loss, corruption and blackouts fall on the same messages
+in both clocks. Durations become ticks in lockstep (``clock = "sim"``)
 and wall-clock seconds in ``realtime``: at the default 1 kHz, 1 tick = 1 ms.
 """
 
