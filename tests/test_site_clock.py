@@ -89,3 +89,28 @@ def test_both_realtime_hardware_loops_run_on_one_epoch():
         assert loop["first_tick"] == 0
         assert loop["ticks"] + loop["skipped_ticks"] == 300
     assert run.rows["master-hw"] == loops["master-hw"]["ticks"]
+
+
+class _OneClock:
+    """A stand-in inbox that yields one SiteClock, then nothing."""
+
+    def __init__(self, msg) -> None:
+        self.items = [(0, msg, 0)] if msg is not None else []
+
+    def take(self):
+        return self.items.pop() if self.items else None
+
+
+def test_the_realtime_age_counts_from_the_tick_due_now_on_the_epoch():
+    from services.procs.site_clock import RealtimeAge
+
+    now_unix, now_mono = time.time_ns(), time.monotonic_ns()
+    epoch = now_unix - 100 * P  # tick 100 is due now
+    age = RealtimeAge(_OneClock(_clock(epoch, started=True)), P)
+    # this loop is 10 ticks behind its hardware (tick 90) and uses a pose of tick 80:
+    assert 20 <= age(90, 80, now_mono) <= 25  # not 10: a late loop sees no fresher pose
+    assert age.epoch_ns == epoch
+    unannounced = RealtimeAge(_OneClock(None), P)  # no epoch yet: the joint state's tick
+    assert unannounced(90, 80, time.monotonic_ns()) == 10
+    # silence on this clock: a pose that arrived 50 ticks ago is at least 50 ticks old
+    assert unannounced(90, 89, time.monotonic_ns() - 50 * P) >= 50

@@ -10,7 +10,7 @@ when the peer's liveliness token is gone it stops waiting, the pose goes stale a
 safety machine moves to HOLD/FADE after ``safety.stale_ticks`` ticks, exactly as the
 one-process reference would with the peer silent. In realtime the two sites' ticks share one
 epoch (services/procs/site_clock.py), so the age of the peer pose is the tick due now minus
-its tick, as in lockstep, and at least the time since it arrived (``_RealtimeAge``).
+its tick, as in lockstep, and at least the time since it arrived (``site_clock.RealtimeAge``).
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from services.nodes import build
 from services.procs import required_services
 from services.procs.realtime import enter_realtime
 from services.procs.runtime import ServiceRuntime
+from services.procs.site_clock import RealtimeAge
 from services.procs.timing import LoopStats
 from services.records import passivity_row
 from services.wire import pose_msg, sample_of, torque_msg
@@ -163,7 +164,7 @@ def main(config, name: str) -> int:
     )
     if not lockstep:
         clock = rt.inbox(rt.side, "clock", SiteClock, fifo=False, sender=hw_name)
-        age_of = _RealtimeAge(clock, period_ns)
+        age_of = RealtimeAge(clock, period_ns)
     torque_pub = rt.publisher(rt.side, "hw/torque_cmd")
     pose_pub = rt.publisher(rt.side, "pose")
     stats = LoopStats(None if lockstep else period_ns)
@@ -209,7 +210,7 @@ def main(config, name: str) -> int:
             pose_pub.put(make_pose())
             resender.sent((torque_pub, make_torque), (pose_pub, make_pose))
             stats.end()
-            # The age reported is the one the watchdog judged (see _RealtimeAge).
+            # The age reported is the one the watchdog judged (site_clock.RealtimeAge).
             _report(rt, master, tick, out, echo_tick, stats.last())
             tick += 1
     finally:
@@ -217,32 +218,6 @@ def main(config, name: str) -> int:
             hold.close()
         rt.close({"loop": stats.summary(), "rejected": rt.counters.snapshot()})
     return 0
-
-
-class _RealtimeAge:
-    """The age the realtime watchdog judges, in ticks.
-
-    The sites' ticks share one epoch (services/procs/site_clock.py), announced by this
-    site's hardware on ``<side>/clock``: the age of a pose is the tick due now on that epoch
-    minus the pose's tick — network delay included, as in lockstep, and not made fresher
-    by a loop running behind. It is at least the time since the pose arrived, so silence
-    is caught on this clock alone even if the machines' clocks disagree. Before the first
-    announcement, the joint state's tick stands in for the tick due now.
-    """
-
-    def __init__(self, inbox, period_ns: int) -> None:
-        self.inbox, self.period_ns = inbox, period_ns
-        self.epoch_ns: int | None = None
-
-    def __call__(self, tick: int, sent_tick: int, rx_ns: int) -> int:
-        item = self.inbox.take()
-        if item is not None:
-            self.epoch_ns = item[1].epoch_unix_ns
-        now = tick
-        if self.epoch_ns is not None:
-            now = max(tick, (time.time_ns() - self.epoch_ns) // self.period_ns)
-        since_rx = (time.monotonic_ns() - rx_ns) // self.period_ns
-        return int(max(now - sent_tick, since_rx))
 
 
 def _report(rt: ServiceRuntime, master: bool, tick: int, out, used_tick, loop_ns) -> None:

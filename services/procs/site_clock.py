@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 from teleop_core.messages import SiteClock
 
-__all__ = ["ANNOUNCE_S", "EpochAgreement", "SiteClockSync", "first_tick"]
+__all__ = ["ANNOUNCE_S", "EpochAgreement", "RealtimeAge", "SiteClockSync", "first_tick"]
 
 log = logging.getLogger(__name__)
 
@@ -120,3 +120,30 @@ class SiteClockSync:
     def to_monotonic_ns(self, unix_ns: int) -> int:
         """A wall-clock instant on this process's monotonic clock (the pacer's)."""
         return unix_ns - (time.time_ns() - time.monotonic_ns())
+
+
+class RealtimeAge:
+    """The age the realtime watchdog judges, in ticks.
+
+    The sites' ticks share one epoch, announced by this site's hardware on
+    ``<side>/clock`` (a controller reads it with ``inbox``): the age of a pose is the tick
+    due now on that epoch minus the pose's tick — network delay included, as in lockstep,
+    and not made fresher by a loop running behind. It is at least the time since the pose
+    arrived, so silence is caught on this clock alone even if the machines' clocks
+    disagree. Before the first announcement, the joint state's tick stands in for the tick
+    due now.
+    """
+
+    def __init__(self, inbox, period_ns: int) -> None:
+        self.inbox, self.period_ns = inbox, period_ns
+        self.epoch_ns: int | None = None
+
+    def __call__(self, tick: int, sent_tick: int, rx_ns: int) -> int:
+        item = self.inbox.take()
+        if item is not None:
+            self.epoch_ns = item[1].epoch_unix_ns
+        now = tick
+        if self.epoch_ns is not None:
+            now = max(tick, (time.time_ns() - self.epoch_ns) // self.period_ns)
+        since_rx = (time.monotonic_ns() - rx_ns) // self.period_ns
+        return int(max(now - sent_tick, since_rx))
