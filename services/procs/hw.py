@@ -155,15 +155,15 @@ def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock)
     loop started on that timeline and the ticks it skipped.
     """
     period_ns = clock.period_ns
-    epoch = clock.agree(rt.config.run.startup_timeout_s)
-    first = first_tick(epoch, time.time_ns(), period_ns)
-    hold = enter_realtime(rt.config.run, rt.name)
-    pacer = Pacer(period_ns, clock.to_monotonic_ns(epoch), first)
     watchdog = rt.config.run.hw_watchdog_ticks
     last_cmd_tick, latest = -(10**9), None
-    state = arm.node.read()
-    joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch, tick=first))
+    hold = enter_realtime(rt.config.run, rt.name)  # first: its gc.collect() takes a while
     try:
+        epoch = clock.agree(rt.config.run.startup_timeout_s)
+        first = first_tick(epoch, time.time_ns(), period_ns)
+        pacer = Pacer(period_ns, clock.to_monotonic_ns(epoch), first)
+        state = arm.node.read()
+        joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch, tick=first))
         while not rt.stop.is_set():
             tick = pacer.wait()
             if tick >= arm.n:
