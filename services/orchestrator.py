@@ -52,6 +52,15 @@ class CellRun:
     rows: dict[str, int] = field(default_factory=dict)
     #: Start (or restart) a service of this run: ``spawn("master")`` (for tests, faults).
     spawn: Callable[[str], subprocess.Popen] | None = None
+    #: Notified at every telemetry batch (while running); guards ``progress``.
+    arrived: threading.Condition = field(default_factory=threading.Condition)
+
+    def wait_progress(self, service: str, tick: int, timeout: float) -> bool:
+        """Block until ``service``'s telemetry reached ``tick`` (woken at every batch);
+        False after ``timeout`` s."""
+        with self.arrived:
+            return self.arrived.wait_for(lambda: self.progress.get(service, -1) >= tick,
+                                         timeout)
 
     @property
     def ok(self) -> bool:
@@ -114,7 +123,7 @@ def run_cell(
     scenario = build.scenario_of(config)
     n = config.run.max_ticks or scenario.ticks(1.0 / config.run.rate_hz)
     assembler = RecordAssembler(n, 6, 7)
-    lock = threading.Lock()
+    lock = threading.Condition()  # notified at every batch (CellRun.wait_progress)
     rejected = [0]
     progress: dict[str, int] = {}
 
@@ -132,6 +141,7 @@ def run_cell(
             assembler.add(batch)
             progress[batch.service] = max(progress.get(batch.service, -1),
                                           batch.start_tick + batch.n - 1)
+            lock.notify_all()
         if on_progress is not None and batch.service == "slave":
             on_progress(min(batch.start_tick + batch.n, n), n)
 
@@ -152,7 +162,7 @@ def run_cell(
             for name in services:
                 procs[name] = _spawn(name, path, logs, echo)
             run = CellRun(assembler.records, assembler.finals, {}, False, 0.0, logs,
-                          progress=progress)
+                          progress=progress, arrived=lock)
 
             def spawn(name: str) -> subprocess.Popen:
                 procs[name] = _spawn(name, path, logs, echo)
@@ -216,11 +226,10 @@ def _terminate(procs: dict[str, subprocess.Popen]) -> None:
             p.wait()
 
 
-def _drain_telemetry(assembler: RecordAssembler, lock: threading.Lock, wait_s: float = 1.0):
-    """The last batches travel after the processes exit: give them a moment."""
-    deadline = time.monotonic() + wait_s
-    while time.monotonic() < deadline:
-        with lock:
-            if assembler.complete() and len(assembler.finals) == len(assembler.filled):
-                return
-        time.sleep(0.02)
+def _drain_telemetry(assembler: RecordAssembler, arrived: threading.Condition,
+                     wait_s: float = 1.0) -> None:
+    """The last batches travel after the processes exit: wait for them (woken at every
+    batch), at most ``wait_s``."""
+    with arrived:
+        arrived.wait_for(lambda: assembler.complete()
+                         and len(assembler.finals) == len(assembler.filled), wait_s)

@@ -245,10 +245,11 @@ def test_realtime_channel_holds_delayed_messages_until_due_and_drops_lost_ones()
     channel(pose_bytes(12), deliver)  # lost
     channel(pose_bytes(1), deliver)   # due in ~30 ms
     channel.release(deliver)
-    assert calls == [] and channel.next_due is not None
-    while channel.next_due is not None and time.monotonic() < channel.next_due:
-        time.sleep(0.001)
-    channel.release(deliver)  # the receiving loop's next look at its inbox
+    due = channel.next_due
+    assert calls == [] and due is not None and due - time.monotonic() > 0.02  # ~30 ms ahead
+    channel.release(deliver, now=due - 1e-3)  # a look at the inbox just before: still held
+    assert calls == []
+    channel.release(deliver, now=due)  # the receiving loop's first look once it is due
     assert calls == [(1, 0)] and channel.next_due is None
 
 

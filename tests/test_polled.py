@@ -40,13 +40,18 @@ def _matched_pub(tr, key):
 
 
 def _recv_until(sub, count: int) -> list[bytes]:
-    got, deadline = [], time.monotonic() + EVENT_TIMEOUT_S
-    while len(got) < count and time.monotonic() < deadline:
-        payload = sub.try_recv()
-        if payload is None:
-            time.sleep(0.001)
-        else:
+    """Block in ``recv()`` for ``count`` payloads; a wake-up after EVENT_TIMEOUT_S ends it."""
+    got = []
+    timer = threading.Timer(EVENT_TIMEOUT_S, sub.wake)
+    timer.start()
+    try:
+        while len(got) < count:
+            payload = sub.recv()
+            if payload is None or sub.is_wake(payload):
+                break
             got.append(payload)
+    finally:
+        timer.cancel()
     return got
 
 

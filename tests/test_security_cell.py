@@ -17,7 +17,6 @@ import os
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +56,7 @@ def _service_config(tmp: Path, name: str, endpoint: str, prefix: str, certs: Pat
 
 
 _SENT = [0]
+_CONNECTED = threading.Event()  # the intruder has published 5 rounds
 
 
 def _intrude(certs: Path, endpoint: str, prefix: str, stop: threading.Event) -> None:
@@ -83,6 +83,8 @@ def _intrude(certs: Path, endpoint: str, prefix: str, stop: threading.Event) -> 
                                                  SafetyState.ENGAGED), None))
             torques.put(torque_msg(torques, tick, np.full(7, 50.0)))
             _SENT[0] += 1
+            if _SENT[0] >= 5:
+                _CONNECTED.set()
 
 
 def test_cell_runs_through_a_tls_router_with_the_default_policy(tmp_path: Path) -> None:
@@ -103,9 +105,7 @@ def test_cell_runs_through_a_tls_router_with_the_default_policy(tmp_path: Path) 
             target=_intrude, args=(certs, endpoint, prefix, stop), daemon=True
         )
         intruder.start()
-        deadline = time.monotonic() + EVENT_TIMEOUT_S
-        while _SENT[0] < 5 and time.monotonic() < deadline:  # the intruder is connected
-            time.sleep(0.01)
+        _CONNECTED.wait(EVENT_TIMEOUT_S)  # the intruder is connected
         env = dict(os.environ, PYTHONPATH=str(REPO_ROOT))
         for name in SERVICES + EXTRA_SERVICES:
             config = _service_config(tmp_path, name, endpoint, prefix, certs)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import signal
 import threading
-import time
 import uuid
 
 import numpy as np
@@ -29,11 +28,8 @@ def cell_config(**overrides):
 
 
 def wait_progress(run, service: str, tick: int, timeout: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout
-    while run.progress.get(service, -1) < tick:
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"{service} did not reach tick {tick}")
-        time.sleep(0.02)
+    if not run.wait_progress(service, tick, timeout):
+        raise TimeoutError(f"{service} did not reach tick {tick}")
 
 
 def transitions(records, side: str) -> list[tuple[int, str]]:

@@ -139,9 +139,10 @@ class _RealtimeChannel:
         with self._lock:
             return self._held[0][0] if self._held else None
 
-    def release(self, deliver) -> None:
-        """Deliver every held message that is due, in due order (FIFO on ties)."""
-        now = time.monotonic()
+    def release(self, deliver, now: float | None = None) -> None:
+        """Deliver every held message due by ``now`` (default: the monotonic clock's now),
+        in due order (FIFO on ties)."""
+        now = time.monotonic() if now is None else now
         due = []
         with self._lock:
             while self._held and self._held[0][0] <= now:

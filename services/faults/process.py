@@ -10,9 +10,10 @@ running before ``at`` fires (a restarted one joins later and does not kill itsel
 
 What needs someone outside — SIGCONT at the end of a freeze, starting a new process for a
 restart — is done by :func:`fault_control`, the ``control(procs, run)`` hook of
-:func:`services.orchestrator.run_cell`. It waits on process state and on ``run.progress``,
-which advances in telemetry batches of 100 ticks, polled every 10 ms: a restart lands
-0-~150 ticks after the tick asked for, a SIGCONT ``duration_s`` of wall time after the stop.
+:func:`services.orchestrator.run_cell`. It waits on process state (polled every 10 ms) and
+on ``run.wait_progress`` (woken at every telemetry batch, which carries 100 ticks in
+lockstep): a restart lands 0-~150 ticks after the tick asked for, a SIGCONT
+``duration_s`` of wall time after the stop.
 """
 
 from __future__ import annotations
@@ -166,7 +167,7 @@ def fault_control(faults, rate_hz: float, log: list[dict] | None = None,
             entry["died_progress"] = dict(run.progress)
             if fault.kind == "restart":
                 clock, due = CLOCK_OF[fault.service], fault.at(rate_hz) + fault.down_ticks
-                if _until(lambda: run.progress.get(clock, -1) >= due, deadline):
+                if run.wait_progress(clock, due, max(deadline - time.monotonic(), 0.0)):
                     run.spawn(fault.service)
                     entry["restarted_progress"] = dict(run.progress)
         log.append(entry)
