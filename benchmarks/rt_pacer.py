@@ -36,7 +36,7 @@ def measure(spin_ns: int, seconds: float) -> dict:
     pacer = timing.Pacer(1_000_000)
     c0, w0 = _cpu_s(), time.monotonic()
     for i in range(n):
-        target = pacer._next
+        target = pacer.next_deadline_ns
         pacer.wait()
         now = time.monotonic_ns()
         late[i], starts[i] = now - target, now

@@ -192,8 +192,6 @@ def _rows_all_arrived(rows: dict[str, int], finals: dict[str, dict]) -> bool:
     """Realtime completeness: a controller skips the ticks it could not answer in time, so
     "complete" means every row each service says it produced (``loop.ticks``) arrived (the
     scenario assertion ``records_complete`` also checks the hardware loops' ticks)."""
-    from services.procs import SERVICES
-
     produced = {n: (finals.get(n, {}).get("loop") or {}).get("ticks") for n in SERVICES}
     return all(produced[n] is not None and rows.get(n) == produced[n] for n in SERVICES)
 

@@ -112,5 +112,8 @@ def test_the_realtime_age_counts_from_the_tick_due_now_on_the_epoch():
     assert age.epoch_ns == epoch
     unannounced = RealtimeAge(_OneClock(None), P)  # no epoch yet: the joint state's tick
     assert unannounced(90, 80, time.monotonic_ns()) == 10
+    proposed = RealtimeAge(_OneClock(_clock(epoch - 400 * P, started=False)), P)
+    assert proposed(90, 80, time.monotonic_ns()) == 10  # a proposal is not the epoch
+    assert proposed.epoch_ns is None
     # silence on this clock: a pose that arrived 50 ticks ago is at least 50 ticks old
     assert unannounced(90, 89, time.monotonic_ns() - 50 * P) >= 50

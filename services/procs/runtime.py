@@ -41,8 +41,8 @@ class Inbox:
     deliver)`` calls ``deliver(payload, extra_ticks)`` zero or more times, now or later —
     the hook of the fault-injection layer (:mod:`services.faults`): loss, duplication,
     corruption, delay. In lockstep a delay is carried as ``extra_ticks`` (the message
-    becomes visible that many ticks later), in realtime the channel delivers later on the
-    wall clock (and wakes a loop blocked in :meth:`wait`).
+    becomes visible that many ticks later), in realtime the channel holds the message and
+    :meth:`pump` releases it once due (the runtime's waker ends a blocked :meth:`wait` then).
     """
 
     def __init__(self, expected_type, counters: RejectionCounters, fifo: bool,
@@ -55,7 +55,6 @@ class Inbox:
         self._channel = channel
         self._release = getattr(channel, "release", None)  # a realtime delaying channel
         self._source = source
-        self._pumping = False
         self._wait_until: float | None = None
 
     def __call__(self, payload: bytes) -> None:
@@ -69,8 +68,6 @@ class Inbox:
             msg = receive(payload, self.filter, self.counters)
         if msg is not None:
             self.box.put((time.monotonic_ns(), msg, extra_ticks))
-            if self._source is not None and not self._pumping:
-                self._source.wake()  # a late delivery (a delaying channel) ends a wait
 
     def pump(self, first: bytes | None = None) -> None:
         """Decode ``first`` (a payload already received) and what Zenoh kept for this inbox
@@ -78,17 +75,13 @@ class Inbox:
         source = self._source
         if source is None:
             return
-        self._pumping = True
-        try:
-            payload = first if first is not None else source.try_recv()
-            while payload is not None:
-                if not source.is_wake(payload):
-                    self(payload)
-                payload = source.try_recv()
-            if self._release is not None:
-                self._release(self.deliver)
-        finally:
-            self._pumping = False
+        payload = first if first is not None else source.try_recv()
+        while payload is not None:
+            if not source.is_wake(payload):
+                self(payload)
+            payload = source.try_recv()
+        if self._release is not None:  # held (delayed) messages now due
+            self._release(self.deliver)
 
     def take(self):
         """The next item, or ``None``; never blocks."""

@@ -130,8 +130,8 @@ class RealtimeAge:
     due now on that epoch minus the pose's tick — network delay included, as in lockstep,
     and not made fresher by a loop running behind. It is at least the time since the pose
     arrived, so silence is caught on this clock alone even if the machines' clocks
-    disagree. Before the first announcement, the joint state's tick stands in for the tick
-    due now.
+    disagree. Until the hardware announces the epoch it runs on (``started``; its earlier
+    messages are proposals), the joint state's tick stands in for the tick due now.
     """
 
     def __init__(self, inbox, period_ns: int) -> None:
@@ -139,9 +139,10 @@ class RealtimeAge:
         self.epoch_ns: int | None = None
 
     def __call__(self, tick: int, sent_tick: int, rx_ns: int) -> int:
-        item = self.inbox.take()
-        if item is not None:
-            self.epoch_ns = item[1].epoch_unix_ns
+        if self.epoch_ns is None:  # the epoch never changes (a restarted hw adopts it)
+            item = self.inbox.take()
+            if item is not None and item[1].started:  # not a proposal: the agreed epoch
+                self.epoch_ns = item[1].epoch_unix_ns
         now = tick
         if self.epoch_ns is not None:
             now = max(tick, (time.time_ns() - self.epoch_ns) // self.period_ns)

@@ -35,12 +35,12 @@ class Pacer:
         self.skipped = 0
 
     @property
-    def _next(self) -> int:
+    def next_deadline_ns(self) -> int:
         """The deadline of the next tick (monotonic ns)."""
         return self.start_ns + self.tick * self.period_ns
 
     def wait(self) -> int:
-        target = self._next
+        target = self.next_deadline_ns
         now = time.monotonic_ns()
         if target - now > SPIN_NS:
             time.sleep((target - now - SPIN_NS) / 1e9)
