@@ -25,7 +25,7 @@ from pathlib import Path
 from services.nodes import build
 from services.procs import SERVICES
 from services.records import Records
-from services.telemetry import RecordAssembler, decode_batch
+from services.telemetry import RELAY_STREAM, RecordAssembler, decode_batch
 from services.transport import Transport, ZenohConfig
 
 __all__ = ["CellRun", "free_port", "run_cell"]
@@ -67,10 +67,6 @@ class CellRun:
         """Every service exited 0 and the records are complete (lockstep: every tick of every
         service; realtime: every row a service produced arrived)."""
         return self.complete and all(code == 0 for code in self.exit_codes.values())
-
-
-#: The orchestrator re-publishes every telemetry batch here for the recorder it started.
-RELAY_STREAM = "telemetry/relay/all"
 
 
 def _service_config(config, hub: str) -> dict:

@@ -23,6 +23,7 @@ from sim_hw.scenarios import PHASES
 
 __all__ = [
     "LOOP_FIELD",
+    "RELAY_STREAM",
     "SERVICE_FIELDS",
     "RecordAssembler",
     "TelemetryBatch",
@@ -47,6 +48,11 @@ SERVICE_FIELDS: dict[str, tuple[str, ...]] = {
 #: Per-tick loop timing ``[period_ns, compute_ns]`` that every service adds to its rows;
 #: kept beside the records (it differs run to run), logged by the recorder.
 LOOP_FIELD = "loop_ns"
+
+#: Where ``run_cell``'s orchestrator re-publishes every telemetry batch for the recorder it
+#: started (side ``system``; ``recorder.telemetry = "relay"``). Four chunks, so that the
+#: ``*/telemetry/*`` subscriptions of the services' own batches never match it.
+RELAY_STREAM = "telemetry/relay/all"
 
 #: Fields that hold integers: those of integer dtype in the records, the phase code and the
 #: loop timing; every other field is float64.

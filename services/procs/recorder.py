@@ -19,7 +19,7 @@ import numpy as np
 from services.nodes import build
 from services.procs import SERVICES
 from services.procs.runtime import ServiceRuntime
-from services.telemetry import SERVICE_FIELDS, RecordAssembler, decode_batch
+from services.telemetry import RELAY_STREAM, SERVICE_FIELDS, RecordAssembler, decode_batch
 
 __all__ = ["main"]
 
@@ -83,7 +83,7 @@ def main(config, name: str = "recorder") -> int:
     live = _Live(config, None)
     keys = rt.transport.keys
     if config.recorder.telemetry == "relay":  # the orchestrator's copy (services/config.py)
-        rt.transport.subscribe(f"{keys.prefix}/{config.cell}/system/telemetry/relay/all", live)
+        rt.transport.subscribe(rt.transport.key("system", RELAY_STREAM), live)
     else:
         rt.transport.subscribe(f"{keys.prefix}/{config.cell}/*/telemetry/*", live)
     sink = live.sink = open_sink(config, config.recorder.sinks, config.recorder.recording_id)

@@ -41,10 +41,10 @@ class RejectionsMatch(Base):
     def evaluate(self, ctx) -> AssertionResult:
         imps, rate = ctx.config.impairments, ctx.rate_hz
         sent = np.nonzero(ctx.filled(_sender_of(self.stream)))[0]  # a realtime loop skips
-        kept = sent[:max(sent.size - self.margin_ticks, 0)]
-        everything = expected_injections(imps, self.stream, self.receiver, rate, sent)
-        hi = everything[self.what]
-        early = expected_injections(imps, self.stream, self.receiver, rate, kept)
+        last = sent[max(sent.size - self.margin_ticks, 0):]
+        early = expected_injections(imps, self.stream, self.receiver, rate, sent)
+        hi = early[self.what]
+        early.subtract(expected_injections(imps, self.stream, self.receiver, rate, last))
         lo = early[self.what]
         if self.what == "duplicate" and ctx.config.run.clock == "realtime":
             # Realtime delivers a held-back message and its copies after newer ones: the
