@@ -28,6 +28,16 @@ def _fmt(value) -> str:
     return str(value)
 
 
+def _line(a, clock: str) -> str:
+    """One assertion's verdict, name, measured value and bound."""
+    if a.skipped is not None:
+        return f"{_MARK[a.verdict]} {a.name}: not on clock {clock} ({a.skipped})"
+    line = f"{_MARK[a.verdict]} {a.name}: {_fmt(a.value)} (bound {_fmt(a.bound)})"
+    if a.known_failure:
+        line += f"  [known failure: {a.known_failure}]"
+    return line
+
+
 @scenario_app.command("run")
 def run_cmd(
     scenario: Annotated[str, typer.Argument(help="A scenario file or a library name.")],
@@ -62,12 +72,7 @@ def run_cmd(
     rrd = None if no_record else out / "recording.rrd"
     result = run_scenario(sc, echo=typer.echo if logs else None, record_to=rrd)
     for a in result.assertions:
-        line = f"{_MARK[a.verdict]} {a.name}: {_fmt(a.value)} (bound {_fmt(a.bound)})"
-        if a.skipped is not None:
-            line = f"{_MARK[a.verdict]} {a.name}: not on clock {sc.clock} ({a.skipped})"
-        elif a.known_failure:
-            line += f"  [known failure: {a.known_failure}]"
-        typer.echo(line)
+        typer.echo(_line(a, sc.clock))
     typer.echo("figures: " + _fmt(result.figures))
     run = result.run
     typer.echo(f"{run.records.n} ticks in {run.wall_s:.1f} s wall; exit codes {run.exit_codes}")
@@ -116,8 +121,7 @@ def run_all_cmd(
         mark = "PASS" if result.passed else "FAIL"
         typer.echo(f"{mark} {sc.name:<29} {len(counted) - len(bad)}/{len(counted)} "
                    f"({result.run.wall_s:.0f} s)"
-                   + "".join(f"\n       {a.verdict} {a.name}: {_fmt(a.value)} "
-                             f"(bound {_fmt(a.bound)})" for a in bad))
+                   + "".join(f"\n       {_line(a, sc.clock)}" for a in bad))
         if not result.passed:
             failed.append(sc.name)
     typer.echo(f"{len(scenarios) - len(failed)}/{len(scenarios)} scenarios passed"
