@@ -119,8 +119,16 @@ def test_inbox_decodes_on_take_and_counts_a_remote_empty_payload(pair):
 
 
 def test_inbox_wait_times_out_through_the_waker_and_is_woken_by_a_late_delivery(pair):
-    _, b = pair
-    inbox = _inbox(b, b.key("slave", "hw/torque_cmd"), RejectionCounters())
+    from services.config import load_config
+    from services.faults.channel import build_channel
+
+    a, b = pair
+    key = b.key("slave", "hw/torque_cmd")
+    config = load_config(overrides={"run.clock": "realtime", "impairments": [
+        {"kind": "delay", "stream": "slave/hw/torque_cmd", "delay_ms": 20.0}]})
+    channel = build_channel(config, "slave/hw/torque_cmd", "slave-hw")
+    inbox = Inbox(TorqueCommand, RejectionCounters(), fifo=True, expected_sender="cell0/slave",
+                  channel=channel, source=b.subscribe_polled(key))
     stop = threading.Event()
 
     def waker():  # what ServiceRuntime's waker thread does
@@ -133,13 +141,12 @@ def test_inbox_wait_times_out_through_the_waker_and_is_woken_by_a_late_delivery(
         t0 = time.monotonic()
         assert inbox.wait(0.05) is False
         assert time.monotonic() - t0 >= 0.05
-        # A delivery from another thread (a delaying fault channel) ends a blocked wait.
-        sender = StreamPublisher(None, "cell0/slave")
-        from teleop_core.messages import encode
-
-        payload = encode(torque_msg(sender, 3, np.zeros(7)))
-        threading.Timer(0.02, inbox.deliver, args=(payload,)).start()
+        # A delivery the delaying fault channel holds ends a blocked wait once it is due.
+        sender = StreamPublisher(_matched_pub(a, key), "cell0/slave")
+        sender.put(torque_msg(sender, 3, np.zeros(7)))
+        t1 = time.monotonic()
         assert inbox.wait(EVENT_TIMEOUT_S)
+        assert time.monotonic() - t1 < EVENT_TIMEOUT_S / 2  # woken when due, not at timeout
         assert inbox.take()[1].tick == 3
     finally:
         stop.set()

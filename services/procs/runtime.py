@@ -101,14 +101,21 @@ class Inbox:
         if len(self.box):
             return True
         # No pump first: recv() returns at once when Zenoh holds a sample (then pump drains
-        # the rest), so a take() just before costs no second look at the ring.
-        self._wait_until = time.monotonic() + timeout
-        payload = self._source.recv()
-        self._wait_until = None
-        if payload is None:  # the session is closed
-            return False
-        self.pump(payload)
-        return len(self.box) > 0
+        # the rest), so a take() just before costs no second look at the ring. A payload
+        # that yields no item (rejected, or a wake-up before the deadline) waits on.
+        self._wait_until = until = time.monotonic() + timeout
+        try:
+            while True:
+                payload = self._source.recv()
+                if payload is None:  # the session is closed
+                    return False
+                self.pump(payload)
+                if len(self.box):
+                    return True
+                if time.monotonic() >= until:
+                    return False
+        finally:
+            self._wait_until = None
 
     def wake_if_due(self, now: float) -> None:
         """Called by the runtime's waker thread: end a :meth:`wait` that has timed out, or
