@@ -1,7 +1,8 @@
 """Scripted fault and latency injection (docs/faults.md).
 
 * Network impairments of one stream at its receiver(s) — delay, jitter, loss, bursty loss
-  (Gilbert-Elliott), duplication, reordering, bit corruption, blackout, rate limit — run
+  (Gilbert-Elliott), duplication, reordering, bit corruption, blackout, delivery stall,
+  rate limit — run
   inside the receiving service as the ``channel`` of its inbox
   (:func:`build_channel`, called by ``services.procs.channels.channel_for``).
 * Process faults — kill, freeze, restart — start inside the faulted service at an exact
@@ -29,6 +30,7 @@ from services.faults.models import (
     Loss,
     RateLimit,
     Reorder,
+    Stall,
     StreamImpairment,
 )
 from services.faults.plan import Decision, StreamPlan
@@ -51,6 +53,7 @@ __all__ = [
     "RateLimit",
     "Reorder",
     "Restart",
+    "Stall",
     "StreamImpairment",
     "StreamPlan",
     "build_channel",
@@ -60,7 +63,7 @@ __all__ = [
 
 #: One entry of ``CellConfig.impairments``: a network impairment or a process fault.
 Impairment = Annotated[
-    Delay | Jitter | Loss | BurstLoss | Duplicate | Reorder | Corrupt | Blackout | RateLimit
-    | Kill | Freeze | Restart,
+    Delay | Jitter | Loss | BurstLoss | Duplicate | Reorder | Corrupt | Blackout | Stall
+    | RateLimit | Kill | Freeze | Restart,
     Field(discriminator="kind"),
 ]

@@ -21,7 +21,8 @@ delays in lockstep (their loops ignore ``extra_ticks``).
 
 Realtime: delayed copies are held until due and handed over by the receiving loop itself
 (``release``, at its next look at the inbox; a blocked wait is ended by the runtime's waker
-thread when one falls due); a lost
+thread when one falls due); a stall's backlog is held the same way and falls due at one
+instant, when the message of the interval's end arrives; a lost
 message is simply not delivered; a reordered (held back) one arrives after newer ones and
 is counted ``out_of_order`` by the receiver's filter.
 """
@@ -131,7 +132,10 @@ class _RealtimeChannel:
         if delay_s <= 0.0:
             deliver(payload, 0)
             return
-        heapq.heappush(self._held, (time.monotonic() + delay_s, next(self._order), payload))
+        # Due times to the nanosecond: a stall's backlog (arrival + (end − t) periods) then
+        # falls due at one instant and leaves in arrival order (FIFO on ties).
+        due = round(time.monotonic() + delay_s, 9)
+        heapq.heappush(self._held, (due, next(self._order), payload))
 
     @property
     def next_due(self) -> float | None:

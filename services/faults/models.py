@@ -34,6 +34,7 @@ __all__ = [
     "Loss",
     "RateLimit",
     "Reorder",
+    "Stall",
     "StreamImpairment",
 ]
 
@@ -168,6 +169,23 @@ class Blackout(StreamImpairment):
         return self
 
 
+class Stall(StreamImpairment):
+    """A delivery stall: every message of ``[start, end)`` is held and all are released
+    at the end, as a stalled connection delivers its backlog at once (nothing is lost).
+    The message of tick ``t`` is delayed by ``end − t`` ticks: in lockstep it becomes
+    visible with the message of tick ``end``; in realtime the channel holds it for
+    ``(end − t)`` periods after it arrived, so all fall due when the message of ``end``
+    would arrive. The interval must end."""
+
+    kind: Literal["stall"] = "stall"
+
+    @model_validator(mode="after")
+    def _bounded(self):
+        if self.end_tick is None and self.end_s is None:
+            raise ValueError("end_tick or end_s: a stall needs an end")
+        return self
+
+
 class RateLimit(StreamImpairment):
     """A policer: at most ``max_messages_per_s`` messages and/or ``max_bytes_per_s`` bytes
     per second pass; the excess is dropped (not queued). Lockstep: an even decimation by
@@ -185,4 +203,5 @@ class RateLimit(StreamImpairment):
         return self
 
 
-STREAM_KINDS = (Delay, Jitter, Loss, BurstLoss, Duplicate, Reorder, Corrupt, Blackout, RateLimit)
+STREAM_KINDS = (Delay, Jitter, Loss, BurstLoss, Duplicate, Reorder, Corrupt, Blackout, Stall,
+                RateLimit)

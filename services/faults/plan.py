@@ -5,7 +5,7 @@ stages and answers ``decide(tick, size)`` — in lockstep a pure function of (se
 tick): the same run gives the same decisions, whatever the arrival order or wall time.
 Stages, in order: losses (blackout, rate limit, Bernoulli, Gilbert-Elliott; a lost message
 skips the rest), corruption (a corrupted message is not also duplicated), duplication,
-reordering, delay, jitter. Delays add up in milliseconds and are rounded to whole ticks
+reordering, delay, jitter, stall. Delays add up in milliseconds and are rounded to whole ticks
 once (lockstep) or used as seconds (realtime).
 
 Distributions (``u`` are :func:`~services.faults.rng.uniform` draws):
@@ -16,7 +16,9 @@ Distributions (``u`` are :func:`~services.faults.rng.uniform` draws):
 * jitter: uniform ``mean + spread (2u − 1)``, or the inverse-CDF sample of a normal
   N(mean, spread²) truncated to [max(0, mean − 3 spread), mean + 3 spread];
 * rate limit (lockstep): with ``m`` allowed messages per tick, the message of tick t
-  passes iff ⌊(t − start + 1) m⌋ > ⌊(t − start) m⌋ (an even decimation).
+  passes iff ⌊(t − start + 1) m⌋ > ⌊(t − start) m⌋ (an even decimation);
+* stall: the message of tick t in [start, end) is delayed by end − t ticks (all of the
+  interval are released together, with the message of tick end).
 """
 
 from __future__ import annotations
@@ -176,6 +178,8 @@ class StreamPlan:
                 delay += s.ms(imp.delay_ticks, imp.delay_ms)
             elif kind == "jitter":
                 delay += _jitter_ms(s, tick)
+            elif kind == "stall":  # held until the interval's end: released with tick end
+                delay += s.ms(s.end - tick, None)
         return Decision(None, corrupt, 0 if corrupt else copies, delay)
 
     def corrupt_stage(self, tick: int) -> _Stage | None:
