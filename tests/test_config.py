@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -50,3 +51,165 @@ def test_unreadable_file_is_a_clear_error(tmp_path):
 def test_the_cell_name_reaches_the_key_space():
     cfg = load_config(overrides={"cell": "lab7"}, environ={})
     assert cfg.transport.cell == "lab7"
+
+
+@pytest.mark.parametrize(
+    ("overrides", "field"),
+    [
+        ({"cell": "a/b"}, "cell"),
+        ({"cell": "a b"}, "cell"),
+        ({"cell": "*"}, "cell"),
+        ({"control.gains.alpha": float("inf")}, "control.gains.alpha"),
+        ({"control.gains.alpha": "inf"}, "control.gains.alpha"),
+        ({"mapping.rotation_rpy_deg": [float("nan"), 0.0, 0.0]}, "mapping.rotation_rpy_deg.0"),
+        ({"run.rate_hz": float("inf")}, "run.rate_hz"),
+        ({"run.delay_ticks": 10**12}, "run.delay_ticks"),
+        ({"run.delay_ticks": 60_001}, "run.delay_ticks"),
+        ({"run.max_ticks": 10**9}, "run.max_ticks"),
+        ({"run.hw_watchdog_ticks": 5000}, "run.hw_watchdog_ticks"),
+        ({"run.scenario": "nosuch"}, "run.scenario"),
+        ({"run.cpu_affinity": {"master": [4096]}}, "run.cpu_affinity"),
+        ({"safety.hold_bandwidth_rad_per_s": 1e308}, "safety.hold_bandwidth_rad_per_s"),
+        ({"safety.stale_ticks": 10**21}, "safety.stale_ticks"),
+        ({"slave_site.ft_sensor.seed": -1}, "slave_site.ft_sensor.seed"),
+        ({"recorder.sinks.bind": "bad host"}, "recorder.sinks.bind"),
+        ({"recorder.recording_id": "a b"}, "recorder.recording_id"),
+        ({"impairments": [{"kind": "blackout", "stream": "master/pose", "start_tick": 1,
+                           "end_tick": 10**21}]}, "impairments.0.end_tick"),
+        ({"impairments": [{"kind": "delay", "stream": "master/pose", "delay_ms": 1e9}]},
+         "impairments.0.delay_ms"),
+    ],
+)
+def test_non_finite_and_out_of_bounds_values_are_named(overrides, field):
+    with pytest.raises(ConfigError, match="\n  " + re.escape(field) + "[.:]"):
+        load_config(overrides=overrides, environ={})
+
+
+def test_infinity_from_the_environment_is_refused():
+    with pytest.raises(ConfigError, match=r"control\.gains\.alpha: must be a finite number"):
+        load_config(environ={"TELEOP__CONTROL__GAINS__ALPHA": "inf"})
+
+
+def test_a_field_inside_a_scalar_is_an_error_not_a_crash(tmp_path):
+    toml = tmp_path / "c.toml"
+    toml.write_text("[run]\ndelay_ticks = 3\n")
+    with pytest.raises(ConfigError, match=r"run\.delay_ticks: TELEOP__RUN__DELAY_TICKS__X"):
+        load_config(toml, environ={"TELEOP__RUN__DELAY_TICKS__X": "1"})
+
+
+@pytest.mark.parametrize("off", ["off", "OFF", 0, "0"])
+def test_normal_scheduling_can_be_written_in_toml_and_the_environment(tmp_path, off):
+    toml = tmp_path / "c.toml"
+    value = repr(off) if isinstance(off, str) and off != "0" else str(off)
+    toml.write_text(f"[run]\nrealtime_priority = {value.replace(chr(39), chr(34))}\n"
+                    'cpu_dma_latency_us = "off"\ncpu_affinity = "off"\n')
+    cfg = load_config(toml, environ={})
+    assert (cfg.run.realtime_priority, cfg.run.cpu_dma_latency_us, cfg.run.cpu_affinity) == (
+        None, None, None)
+    env = load_config(environ={"TELEOP__RUN__REALTIME_PRIORITY": str(off)})
+    assert env.run.realtime_priority is None
+    assert load_config(environ={"TELEOP__RUN__REALTIME_PRIORITY": "60"}).run.realtime_priority == 60
+    with pytest.raises(ConfigError, match=r"run\.realtime_priority"):
+        load_config(environ={"TELEOP__RUN__REALTIME_PRIORITY": "1"})
+
+
+def test_derived_configs_are_validated_again():
+    from pydantic import ValidationError
+
+    from services.config import with_updates
+
+    cfg = load_config(environ={})
+    with pytest.raises(ValidationError, match="cell"):
+        with_updates(cfg.transport, cell="a/b")
+    with pytest.raises(ValidationError, match="recording_id"):
+        with_updates(cfg.recorder, recording_id="has space")
+    moved = with_updates(cfg, cell="lab2")
+    assert (moved.cell, moved.transport.cell) == ("lab2", "lab2")
+
+
+#: A config with every optional field set and one impairment of every kind, so that the
+#: walk below meets every numeric field there is.
+FULL = {
+    "control.gains.master": {"stiffness_n_per_m": [500.0] * 3, "stiffness_nm": [50.0] * 3,
+                             "damping_n_s_per_m": [10.0] * 3, "damping_nm_s": [0.75] * 3},
+    "control.gains.allow_unstable_gains": True,  # the gains are bounded one by one below
+    "control.elbow_target_m": [0.1, 0.2, 0.3],
+    "control.zones.zones": [
+        {"kind": "half_space", "point_m": [0, 0, 0], "normal": [0, 0, 1]},
+        {"kind": "box", "center_m": [0.5, 0, 0.1], "half_extents_m": [0.1, 0.1, 0.1],
+         "rotation_rpy_deg": [0, 0, 30]},
+        {"kind": "sphere", "center_m": [0.5, 0, 0.1], "radius_m": 0.1}],
+    "master_site.friction.actuator_deadband_nm": [1.0] * 6,
+    "master_site.friction.static_nm": [1.0] * 6,
+    "slave_site.ft_sensor.lowpass_cutoff_hz": 100.0,
+    "run.max_ticks": 1000, "run.cpu_affinity": {"master": [0]},
+    "recorder.recording_id": "abc", "recorder.sinks.rrd_path": "x.rrd",
+    "impairments": [
+        {"kind": "delay", "stream": "master/pose", "delay_ticks": 3, "start_tick": 1,
+         "end_tick": 9},
+        {"kind": "delay", "stream": "master/pose", "delay_ms": 3.0, "start_s": 0.1, "end_s": 0.2},
+        {"kind": "jitter", "stream": "master/pose", "mean_ticks": 3, "spread_ticks": 1},
+        {"kind": "jitter", "stream": "master/pose", "mean_ms": 3, "spread_ms": 1},
+        {"kind": "loss", "stream": "master/pose", "probability": 0.1, "receivers": ["slave"]},
+        {"kind": "burst_loss", "stream": "master/pose", "p": 0.1, "r": 0.5},
+        {"kind": "duplicate", "stream": "master/pose", "probability": 0.1, "copies": 2},
+        {"kind": "reorder", "stream": "master/pose", "probability": 0.1, "by_ticks": 2},
+        {"kind": "reorder", "stream": "master/pose", "probability": 0.1, "by_ms": 2.0},
+        {"kind": "corrupt", "stream": "master/pose", "probability": 0.1, "bits": 2},
+        {"kind": "blackout", "stream": "master/pose", "start_tick": 5, "end_tick": 9},
+        {"kind": "rate_limit", "stream": "master/pose", "max_messages_per_s": 100,
+         "max_bytes_per_s": 1e5, "burst_messages": 3},
+        {"kind": "kill", "service": "master", "at_tick": 5},
+        {"kind": "freeze", "service": "slave", "at_s": 0.5, "duration_s": 1.0},
+        {"kind": "restart", "service": "slave-hw", "at_tick": 5, "down_ticks": 100},
+    ],
+}
+
+
+def test_every_numeric_field_has_a_bound():
+    from services import config_bounds
+    from services.config import CellConfig
+
+    cfg = load_config(overrides=FULL, environ={})
+    own = {f"run.{name}" for name in CellConfig.model_fields["run"].annotation.model_fields}
+    unbounded = [path for path, value in config_bounds.leaves(cfg)
+                 if isinstance(value, int | float) and not isinstance(value, bool)
+                 and config_bounds.rule_for(path) is None
+                 and not any(path == o or path.startswith(o + ".") for o in own)
+                 and path != "recorder.batch_ticks"]
+    assert unbounded == []
+    # and every one of those fields refuses a huge value, naming itself
+    for path, value in config_bounds.leaves(cfg):
+        if isinstance(value, int | float) and not isinstance(value, bool) and \
+                not path.startswith("transport."):
+            huge = _with(FULL, path, type(value)(10**30) if isinstance(value, int) else 1e300)
+            with pytest.raises(ConfigError) as err:
+                load_config(overrides=huge, environ={})
+            # the field, its tuple, or its section (whose own check may come first)
+            # (a union's tag, impairments.0.delay.end_tick, is not part of the path)
+            parts = path.split(".")
+            named = [".".join(p for p in n.split(".") if p in parts)
+                     for n in re.findall(r"\n  ([\w.]+):", str(err.value))]
+            assert any(path == n or path.startswith(n + ".") for n in named), (path, err.value)
+
+
+def _with(overrides: dict, path: str, value) -> dict:
+    """``overrides`` (dotted keys) expanded into one document with ``path`` set to ``value``."""
+    import copy
+
+    doc: dict = {}
+    for dotted, item in copy.deepcopy(overrides).items():
+        node = doc
+        *head, last = dotted.split(".")
+        for key in head:
+            node = node.setdefault(key, {})
+        node[last] = item
+    node = doc
+    *head, last = path.split(".")
+    for key in head:
+        node = node[int(key)] if isinstance(node, list) else node.setdefault(key, {})
+    if isinstance(node, list):
+        node[int(last)] = value
+    else:
+        node[last] = value
+    return doc
