@@ -46,6 +46,21 @@ def _load(config: Path | None, **overrides):
         raise typer.Exit(2) from None
 
 
+def _derived(model, field: str, **update):
+    """``model`` with ``update``, validated again (services.config.with_updates); a value
+    from a flag that does not fit is an error naming ``field`` (exit 2)."""
+    from pydantic import ValidationError
+
+    from services.config import with_updates
+
+    try:
+        return with_updates(model, **update)
+    except ValidationError as exc:
+        problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())
+        typer.echo(f"error: {field}: {problems}", err=True)
+        raise typer.Exit(2) from None
+
+
 @app.command()
 def sim(
     config: ConfigOpt = None,
@@ -100,14 +115,12 @@ def _with_recording(cfg, record: Path | None, viewer: str | None, default_dir: b
     if record is None and default_dir:
         run_dir = Path("runs") / time.strftime("%Y%m%d-%H%M%S")
         record = run_dir / "recording.rrd"
-    sinks = cfg.recorder.sinks.model_copy(update={
-        "rrd_path": None if record is None else str(record),
-        "spawn": viewer == "spawn", "web": viewer == "web",
-    })
-    recorder = cfg.recorder.model_copy(update={
-        "sinks": sinks, "recording_id": cfg.recorder.recording_id or uuid.uuid4().hex,
-    })
-    return cfg.model_copy(update={"recorder": recorder}), run_dir
+    sinks = _derived(cfg.recorder.sinks, "recorder.sinks (--record, --viewer)",
+                     rrd_path=None if record is None else str(record),
+                     spawn=viewer == "spawn", web=viewer == "web")
+    recorder = _derived(cfg.recorder, "recorder", sinks=sinks,
+                        recording_id=cfg.recorder.recording_id or uuid.uuid4().hex)
+    return _derived(cfg, "recorder", recorder=recorder), run_dir
 
 
 def _networked(cfg, summary_json: Path | None, echo_logs: bool) -> None:
@@ -195,16 +208,45 @@ def run_one(
     ],
     config: ConfigOpt = None,
     clock: ClockOpt = None,
+    router_name: Annotated[str | None, typer.Option(
+        "--name", help="router: presence name (default $TELEOP_ROUTER_NAME or router).")] = None,
+    listen: Annotated[list[str] | None, typer.Option(
+        "--listen", help="router: listen endpoint (repeatable); replaces transport.listen.")]
+    = None,
+    certs: Annotated[Path | None, typer.Option(
+        "--certs", help="router: certificate directory (teleop certs init): TLS + mTLS.")]
+    = None,
+    no_acl: Annotated[bool, typer.Option(
+        "--no-acl", help="router, with --certs: no access control.")] = False,
+    cells: Annotated[list[str] | None, typer.Option(
+        "--cell", help="router, with --certs: cells the access policy covers (repeatable).")]
+    = None,
 ) -> None:
     """Run one service (for a deployment on several machines), or a Zenoh router."""
+    router_only = {"--name": router_name, "--listen": listen, "--certs": certs,
+                   "--no-acl": no_acl or None, "--cell": cells}
+    given = [flag for flag, value in router_only.items() if value is not None]
+    if name != "router" and given:
+        typer.echo(f"error: {', '.join(given)}: only for 'teleop run router'", err=True)
+        raise typer.Exit(2)
     cfg = _load(config, **{"run.clock": clock})
     if name == "router":
         import logging
 
         from services.router import main as router_main
 
+        if certs is not None and not certs.is_dir():
+            typer.echo(f"error: --certs: {certs} is not a directory (teleop certs init DIR)",
+                       err=True)
+            raise typer.Exit(2)
         logging.basicConfig(level=logging.INFO, format="%(levelname)s router: %(message)s")
-        raise typer.Exit(router_main(cfg))
+        try:
+            code = router_main(cfg, name=router_name, listen=listen, certs_dir=certs,
+                               acl=not no_acl, cells=cells)
+        except ValueError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(2) from None
+        raise typer.Exit(code)
     from services.run import run_service
 
     try:

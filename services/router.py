@@ -78,7 +78,9 @@ def router_zenoh_config(
         cells=list(cells or [out.cell]),
         extra=out.json5_overrides,
     )
-    return secure.model_copy(update={"connect": out.connect, "cell": out.cell})
+    from services.config import with_updates
+
+    return with_updates(secure, connect=out.connect, cell=out.cell)
 
 
 def _install_signals(stop: threading.Event) -> None:

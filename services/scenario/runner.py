@@ -16,6 +16,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from services.config import with_updates
 from services.faults import fault_control
 from services.scenario.assertions import AssertionResult
 from services.scenario.context import RunContext
@@ -74,11 +75,10 @@ def run_scenario(
         scenario = load_scenario(scenario)
     config = scenario.cell_config(prefix)
     if record_to is not None:
-        sinks_cfg = config.recorder.sinks.model_copy(update={"rrd_path": str(record_to)})
-        recorder = config.recorder.model_copy(update={
-            "sinks": sinks_cfg, "recording_id": f"scenario-{scenario.name}",
-        })
-        config = config.model_copy(update={"recorder": recorder})
+        sinks_cfg = with_updates(config.recorder.sinks, rrd_path=str(record_to))
+        recorder = with_updates(config.recorder, sinks=sinks_cfg,
+                                recording_id=f"scenario-{scenario.name}")
+        config = with_updates(config, recorder=recorder)
     log: list[dict] = []
     faults = scenario.process_faults
     control = fault_control(faults, config.run.rate_hz, log, scenario.timeout_s) if faults else None
