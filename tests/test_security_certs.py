@@ -152,4 +152,23 @@ def test_cli_acl_show_prints_an_access_control_section() -> None:
     assert result.exit_code == 0, result.output
     assert '"default_permission": "deny"' in result.output and "lab/c7/master/pose" in result.output
     bad = CliRunner().invoke(_cli(), ["acl", "show", "--auth", "kerberos"])
-    assert bad.exit_code == 1 and "auth" in bad.output
+    assert bad.exit_code == 2 and "auth" in bad.output
+
+
+@pytest.mark.parametrize("args", [
+    ["--host", "bad host"], ["--host", ""], ["--host", "-x.example"], ["--host", "a..b"],
+    ["--days", "0"], ["--days", str(10**7)], ["--ca-name", "x" * 65], ["--identity", "a/b"],
+])
+def test_cli_certs_init_refuses_bad_names_before_writing(tmp_path: Path, args) -> None:
+    result = CliRunner().invoke(_cli(), ["certs", "init", str(tmp_path / "certs"), *args])
+    assert result.exit_code == 2, result.output
+    assert "error:" in result.output
+    assert not (tmp_path / "certs" / "ca.pem").exists()
+
+
+def test_hosts_that_are_names_or_addresses_are_accepted(tmp_path: Path) -> None:
+    paths = init_certs(tmp_path, ["router"], hosts=["router.example.org", "10.0.0.7", "fe80::1",
+                                                    "*.lab.example", "Router-2"])
+    san = load_certificate(paths.identities["router"].cert).extensions.get_extension_for_class(
+        x509.SubjectAlternativeName).value
+    assert "router.example.org" in san.get_values_for_type(x509.DNSName)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import datetime as dt
 import ipaddress
 import os
+import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -91,6 +92,13 @@ def _validate_identity(identity: str) -> str:
     return identity
 
 
+def _validate_ca_name(name: str) -> str:
+    # The CA's CN: x509 allows 1-64 characters; printable, so that it shows as written.
+    if not isinstance(name, str) or not 1 <= len(name) <= 64 or not name.isprintable():
+        raise ValueError(f"ca_name: 1 to 64 printable characters, got {name!r}")
+    return name
+
+
 def _write_private(path: Path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
@@ -116,9 +124,36 @@ def _cert_pem(cert: x509.Certificate) -> bytes:
     return cert.public_bytes(serialization.Encoding.PEM)
 
 
+#: A DNS name of the SAN (RFC 1123 labels, optionally a leading ``*.`` wildcard).
+_DNS_LABEL = re.compile(r"^(?!-)[A-Za-z0-9-]{1,63}(?<!-)$")
+#: Longest validity: 100 years (a cell's CA is renewed long before; far beyond it the
+#: dates leave what x509 can write).
+MAX_DAYS = 36_500
+
+
+def validate_host(host: str) -> str:
+    """``host`` if it is an IP address or a DNS name a TLS client can verify; else a
+    ``ValueError`` naming it (a name with a space, say, would be written into the SAN and
+    match no host)."""
+    try:
+        ipaddress.ip_address(host)
+        return host
+    except ValueError:
+        pass
+    labels = host.split(".")
+    if labels and labels[0] == "*":
+        labels = labels[1:]
+    if (not isinstance(host, str) or not host or len(host) > 253 or not labels
+            or not all(_DNS_LABEL.match(label) for label in labels)):
+        raise ValueError(f"host: {host!r} is neither an IP address nor a DNS name (letters, "
+                         "digits and '-' in dot-separated labels of 1-63 characters)")
+    return host
+
+
 def _san(hosts: Iterable[str]) -> x509.SubjectAlternativeName:
     names: list[x509.GeneralName] = []
     for host in dict.fromkeys(hosts):  # de-duplicated, order kept
+        validate_host(host)
         try:
             names.append(x509.IPAddress(ipaddress.ip_address(host)))
         except ValueError:
@@ -127,8 +162,9 @@ def _san(hosts: Iterable[str]) -> x509.SubjectAlternativeName:
 
 
 def _validity(days: int) -> tuple[dt.datetime, dt.datetime]:
-    if not isinstance(days, int) or days < 1:
-        raise ValueError(f"days: must be a positive integer, got {days!r}")
+    if not isinstance(days, int) or isinstance(days, bool) or not 1 <= days <= MAX_DAYS:
+        raise ValueError(f"days: must be an integer from 1 to {MAX_DAYS} (100 years), "
+                         f"got {days!r}")
     now = dt.datetime.now(dt.UTC)
     return now - dt.timedelta(minutes=5), now + dt.timedelta(days=days)  # 5 min clock skew
 
@@ -244,8 +280,9 @@ def init_certs(
     names = [_validate_identity(name) for name in dict.fromkeys(identities)]
     if not names:
         raise ValueError("identities: at least one identity is needed")
-    hosts = list(hosts)
+    hosts = [validate_host(h) for h in hosts]
     _validity(days)  # fail before writing anything
+    _validate_ca_name(ca_name)
     ca_cert_path, ca_key_path = base / "ca.pem", base / "ca.key"
     existing = [p for p in (ca_cert_path, ca_key_path) if p.exists()]
     if existing and not force:
@@ -272,8 +309,11 @@ def add_identities(
 ) -> dict[str, IdentityPaths]:
     """Issue more identities from the CA already in ``DIR`` (needs ``DIR/ca.key``)."""
     base = Path(directory)
+    hosts = [validate_host(h) for h in hosts]
+    names = [_validate_identity(name) for name in identities]
+    _validity(days)
     ca_key, ca_cert = _load_ca(base)
     return {
         name: issue_identity(base, name, ca_key, ca_cert, days=days, hosts=list(hosts))
-        for name in dict.fromkeys(identities)
+        for name in dict.fromkeys(names)
     }

@@ -53,9 +53,12 @@ def certs_init(
         paths = init_certs(
             directory, names, ca_name=ca_name, days=days, hosts=host or [], force=force
         )
-    except (FileExistsError, ValueError) as exc:
+    except FileExistsError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(code=1) from None
+    except ValueError as exc:  # a bad --host, --identity, --days or --ca-name
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(code=2) from None
     typer.echo(f"CA          {paths.ca_cert}  (key {paths.ca_key}: keep it offline)")
     for name, item in paths.identities.items():
         typer.echo(f"{name:<11} {item.cert}  {item.key}")
@@ -89,7 +92,7 @@ def acl_show(
             prefix=prefix,
             cells=cell or ["cell0"],
         )
-    except ValueError as exc:
+    except ValueError as exc:  # a bad --auth, --prefix or --cell
         typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(code=1) from None
+        raise typer.Exit(code=2) from None
     typer.echo(json.dumps({"access_control": section}, indent=2))
