@@ -26,7 +26,7 @@ def replay_command(
 
     try:
         proc = replay(file, web, web_port=web_port, grpc_port=grpc_port, wait=True)
-    except FileNotFoundError as exc:
+    except (FileNotFoundError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     code = proc.returncode or 0

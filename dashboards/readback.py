@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+import warnings
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +27,8 @@ from services.recorder import paths
 from services.recorder.sinks import rerun_executable
 from services.records import Records, Transition, record_fields
 
-__all__ = ["Recording", "load_recording", "records_from_table", "verify_rrd"]
+__all__ = ["Recording", "check_rrd_header", "load_recording", "records_from_table",
+           "verify_rrd"]
 
 _SCALARS = "Scalars:scalars"
 
@@ -146,8 +148,40 @@ def _static_text(store: ChunkStore, entity: str) -> str | None:
     return table.column(name).to_pylist()[0][0]
 
 
+#: The first bytes of every .rrd file (Rerun's FourCC, "RRF" + the format version).
+RRD_MAGIC = b"RRF"
+
+
+def check_rrd_header(path: str | Path) -> None:
+    """``ValueError`` unless ``path`` starts like an .rrd file (a cheap check of its first
+    bytes: refuses a file that is not a recording at all; a truncated one passes)."""
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(4)
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot be read: {exc.strerror or exc}") from None
+    if not head.startswith(RRD_MAGIC):
+        raise ValueError(f"{path}: not a Rerun recording (.rrd files start with "
+                         f"{RRD_MAGIC.decode()}, this one with {head!r})")
+
+
 def load_recording(path: str | Path) -> Recording:
-    """Read a recording written by ``RerunSink`` (the first recording store of the file)."""
+    """Read a recording written by ``RerunSink`` (the first recording store of the file).
+
+    ``ValueError`` saying what is wrong when the file is not an .rrd, is truncated or
+    corrupt, or was not written by teleop's recorder."""
+    check_rrd_header(path)
+    try:
+        with warnings.catch_warnings():  # a truncated file has no footer: said below
+            warnings.filterwarnings("ignore", message="RRD file has no footer")
+            return _load_recording(path)
+    except (RuntimeError, OSError, pa.ArrowException, KeyError, IndexError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ValueError(f"{path}: cannot read the recording (truncated or corrupt?): "
+                         f"{first}") from None
+
+
+def _load_recording(path: str | Path) -> Recording:
     reader = RrdReader(path)
     entries = reader.recordings()
     if not entries:

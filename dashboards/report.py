@@ -21,7 +21,7 @@ import numpy as np
 
 from dashboards import plots
 from dashboards.page import write_pages
-from dashboards.readback import Recording, load_recording
+from dashboards.readback import Recording, check_rrd_header, load_recording
 from services.recorder.sinks import SinkConfig, SinkProcesses, rerun_executable
 
 __all__ = ["Report", "find_rrd", "replay", "report"]
@@ -81,7 +81,12 @@ def report(path_rrd_or_run_dir: str | Path, out_dir: str | Path, config=None) ->
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     recording = load_recording(rrd)
-    config = config or recording.config()
+    if config is None:
+        try:
+            config = recording.config()
+        except ValueError as exc:  # pydantic's ValidationError too
+            raise ValueError(f"{rrd}: the recorded /run/config is not a valid configuration "
+                             f"(another version?): {exc}") from None
     if config is None:
         raise ValueError(f"{rrd}: no /run/config in the recording; pass config=")
     rec = recording.records
@@ -121,6 +126,7 @@ def replay(
     file = Path(file)
     if not file.is_file():
         raise FileNotFoundError(f"file: {file} does not exist")
+    check_rrd_header(file)  # ValueError: the viewer would only say it cannot decode it
     # With ``wait``, SIGTERM is ours from before the child starts: a SIGTERM that arrives
     # right after "web viewer: ..." is printed must end the server too, not orphan it.
     main = wait and threading.current_thread() is threading.main_thread()

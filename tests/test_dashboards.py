@@ -141,3 +141,27 @@ def test_cli_report_command(run_dir, tmp_path):
     assert "position_rms_mm" in result.output and (tmp_path / "cli" / "report.html").exists()
     missing = CliRunner().invoke(app, ["report", str(tmp_path / "nothing")])
     assert missing.exit_code == 2
+
+
+def _app():
+    app = typer.Typer()
+    app.callback()(lambda: None)
+    register(app)
+    return app
+
+
+@pytest.mark.parametrize("kind", ["garbage", "empty", "truncated_head", "truncated_tail"])
+def test_report_and_replay_refuse_a_file_that_is_no_recording(run_dir, tmp_path, kind):
+    _, _, out = run_dir
+    data = (out / "recording.rrd").read_bytes()
+    bad = tmp_path / "bad.rrd"
+    bad.write_bytes({"garbage": bytes(range(256)) * 20, "empty": b"",
+                     "truncated_head": data[:100],
+                     "truncated_tail": data[:len(data) - 1000]}[kind])
+    result = CliRunner().invoke(_app(), ["report", str(bad), "--out", str(tmp_path / "rep")])
+    assert result.exit_code == 2, result.output
+    assert "error:" in result.output and str(bad) in result.output
+    assert "Traceback" not in result.output and isinstance(result.exception, SystemExit)
+    if kind in ("garbage", "empty"):  # a truncated recording can still be viewed
+        served = CliRunner().invoke(_app(), ["replay", "--web", str(bad)])
+        assert served.exit_code == 2 and "not a Rerun recording" in served.output
