@@ -179,10 +179,12 @@ RULES: list[tuple[str, Bound | Text]] = [
     ("safety.fade_ticks", _ticks("a fade longer than a minute leaves the operator pushing")),
     ("safety.ramp_ticks", _ticks("a ramp longer than a minute never engages in a run")),
     ("safety.confirm_ticks", _ticks("a confirmation longer than a minute never comes")),
-    ("safety.engage_tolerance_m", Bound(0.0, 1.0, "m: a tolerance beyond the workspace "
-                                        "engages anywhere", lo_open=True)),
-    ("safety.engage_tolerance_eps", Bound(0.0, 1.0, "|δε| <= 1: beyond 1 it engages at any "
-                                          "orientation", lo_open=True)),
+    ("safety.*_ticks", _ticks("a wait of the safety machine longer than a minute never "
+                              "ends in a run")),
+    ("safety.*_tolerance_m", Bound(0.0, 1.0, "m: a tolerance beyond the workspace "
+                                   "engages anywhere", lo_open=True)),
+    ("safety.*_tolerance_eps", Bound(0.0, 1.0, "|δε| <= 1: beyond 1 it engages at any "
+                                     "orientation", lo_open=True)),
     ("safety.hold_bandwidth_rad_per_s",
      Bound(0.0, _hold_bandwidth, "ω T <= 1: a stiffer hold impedance is not stable in the "
            "explicit control loop", lo_open=True, hi_text="run.rate_hz rad/s")),

@@ -157,6 +157,7 @@ FULL = {
         {"kind": "reorder", "stream": "master/pose", "probability": 0.1, "by_ms": 2.0},
         {"kind": "corrupt", "stream": "master/pose", "probability": 0.1, "bits": 2},
         {"kind": "blackout", "stream": "master/pose", "start_tick": 5, "end_tick": 9},
+        {"kind": "stall", "stream": "master/pose", "start_tick": 5, "end_tick": 9},
         {"kind": "rate_limit", "stream": "master/pose", "max_messages_per_s": 100,
          "max_bytes_per_s": 1e5, "burst_messages": 3},
         {"kind": "kill", "service": "master", "at_tick": 5},
@@ -164,6 +165,16 @@ FULL = {
         {"kind": "restart", "service": "slave-hw", "at_tick": 5, "down_ticks": 100},
     ],
 }
+
+
+def test_the_full_config_has_every_kind_of_impairment():
+    """A new kind of impairment (services.faults) belongs in FULL: its fields need bounds."""
+    import typing
+
+    from services.faults import Impairment
+
+    kinds = {m.model_fields["kind"].default for m in typing.get_args(typing.get_args(Impairment)[0])}
+    assert kinds == {e["kind"] for e in FULL["impairments"]}
 
 
 def test_every_numeric_field_has_a_bound():
