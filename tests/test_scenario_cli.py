@@ -78,3 +78,19 @@ def test_run_all_refuses_an_unknown_name_and_a_bad_clock():
     assert CliRunner().invoke(app, ["scenario", "run-all", "--only", "nope"]).exit_code == 2
     bad = CliRunner().invoke(app, ["scenario", "run-all", "--clock", "wall"])
     assert bad.exit_code == 2 and "clock" in bad.output
+
+
+@pytest.mark.parametrize(("line", "field"), [
+    ("duration_s = inf", "duration_s"), ("duration_s = nan", "duration_s"),
+    ("max_ticks = 1_000_000_000_000", "max_ticks"), ("timeout_s = 1e308", "timeout_s"),
+    ("[config]\n\"control.gains.alpha\" = inf", "control.gains.alpha"),
+    ("[[timeline]]\nkind = \"blackout\"\nstream = \"master/pose\"\nstart_tick = 1\n"
+     "end_tick = 1_000_000_000_000_000_000_000", "end_tick"),
+])
+def test_a_scenario_with_a_number_out_of_bounds_is_refused_naming_it(tmp_path, line, field):
+    path = tmp_path / "bad.toml"
+    path.write_text(f'name = "bad"\noperator = "demo"\n{line}\n')
+    result = CliRunner().invoke(app, ["scenario", "run", str(path), "--no-record"])
+    assert result.exit_code == 2, result.output
+    assert "bad.toml" in result.output and field in result.output
+    assert isinstance(result.exception, SystemExit)

@@ -12,6 +12,8 @@ from typing import Annotated
 
 import typer
 
+from services.config_bounds import MAX_RUN_TICKS
+
 __all__ = ["scenario_app"]
 
 scenario_app = typer.Typer(help="Scripted fault and latency injection scenarios.",
@@ -26,6 +28,45 @@ def _fmt(value) -> str:
     if isinstance(value, dict):
         return "{" + ", ".join(f"{k}: {_fmt(v)}" for k, v in value.items()) + "}"
     return str(value)
+
+
+#: Bounds of the scenario file's own numbers (services/scenario/model.py does not check
+#: them yet; a duration of ``inf`` crashed in ``cell_config``): a run's length within the
+#: longest run (services.config_bounds.MAX_RUN_TICKS), its wall-clock timeout within ten
+#: times the default 600 s (beyond it a hung run goes unnoticed for hours).
+_SCENARIO_BOUNDS = {
+    "max_ticks": (1, MAX_RUN_TICKS, "ticks of the longest run (an hour at 1 kHz)"),
+    "duration_s": (0.0, MAX_RUN_TICKS / 1000.0, "s: the longest run at 1 kHz"),
+    "timeout_s": (0.0, 6000.0, "s of wall time for one run"),
+}
+
+
+def _load(name_or_path: str):
+    """``load_scenario`` with the scenario's own numbers checked first (finite, bounded):
+    :class:`ScenarioError` naming the field."""
+    import math
+    import tomllib
+
+    from services.scenario.model import ScenarioError, load_scenario, resolve
+
+    path = resolve(name_or_path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ScenarioError(f"{path.name}: {exc}") from None
+    for field, (lo, hi, why) in _SCENARIO_BOUNDS.items():
+        value = data.get(field)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue  # absent, or the model names the wrong type
+        if not math.isfinite(value) or not lo <= value <= hi:
+            raise ScenarioError(f"{path.name}: invalid scenario:\n  {field}: {value!r} is out "
+                                f"of bounds: {lo:g} <= x <= {hi:g}; {why}")
+    try:
+        return load_scenario(path)
+    except (OverflowError, ValueError) as exc:
+        if isinstance(exc, ScenarioError):
+            raise
+        raise ScenarioError(f"{path.name}: invalid scenario: {exc}") from None
 
 
 def _line(a, clock: str) -> str:
@@ -56,11 +97,11 @@ def run_cmd(
     """Run a scenario with real processes and check its assertions (exit 1 on a failure)."""
     import time
 
-    from services.scenario.model import ScenarioError, load_scenario
+    from services.scenario.model import ScenarioError
     from services.scenario.runner import run_scenario, write_result
 
     try:
-        sc = load_scenario(scenario)
+        sc = _load(scenario)
         if clock is not None:
             sc = sc.with_clock(clock)
     except ScenarioError as exc:
@@ -101,12 +142,12 @@ def run_all_cmd(
     """Run the library (no recordings): one line per scenario with its failed assertions;
     exit 1 if any scenario failed. ``--clock realtime`` is how the realtime figures of
     docs/faults.md are measured."""
-    from services.scenario.model import ScenarioError, library_names, load_scenario
+    from services.scenario.model import ScenarioError, library_names
     from services.scenario.runner import run_scenario
 
     names = library_names() if only is None else [n.strip() for n in only.split(",") if n]
     try:
-        scenarios = [load_scenario(n) for n in names]
+        scenarios = [_load(n) for n in names]
         if clock is not None:
             scenarios = [sc.with_clock(clock) for sc in scenarios]
     except ScenarioError as exc:
