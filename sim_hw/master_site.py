@@ -88,6 +88,12 @@ class KraftMasterSim(PybulletArm):
             raise ValueError(f"grip: must be in [0, 1], got {g}")
         self._grip = g
 
+    def set_hand_target_unchecked(self, position: np.ndarray, eps: np.ndarray,
+                                  grip: float) -> None:
+        """:meth:`set_hand_target` without its input checks, for a caller whose values are
+        valid by construction (the scripted operator, every tick)."""
+        self._target_pos, self._target_eps, self._grip = position, eps, grip
+
     def release_hand(self) -> None:
         """The operator lets go: no hand wrench until the next :meth:`set_hand_target`."""
         self._grip = 0.0

@@ -111,8 +111,9 @@ class PybulletArm(OwnsClient, ArmHardware):
             self._step_done()
             self._state = None
             return
-        for _ in range(self._physics.substeps):
-            q, qd = self._joint_states()
+        state = self._state  # read since the last step: the joints are still there
+        for i in range(self._physics.substeps):
+            q, qd = (state.q, state.qd) if i == 0 and state is not None else self._joint_states()
             tau = self._tau_cmd + self._substep_torque(q, qd)
             self._set_motors(body, joints, pybullet.TORQUE_CONTROL, forces=tau.tolist())
             self._step_simulation()

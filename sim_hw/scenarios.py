@@ -80,20 +80,28 @@ class Scenario:
     def ticks(self, period_s: float) -> int:
         return round(self.duration_s / period_s)
 
-    def target(self, t_s: float) -> OperatorTarget:
+    def __post_init__(self) -> None:
+        # Each segment's start time and end points, once (target() runs every tick).
+        table, t0 = [], 0.0
         start_p, start_r = np.zeros(3), np.zeros(3)
-        t0 = 0.0
         for seg in self.segments:
             end_p, end_r = np.array(seg.to_offset_m), np.array(seg.to_rotvec_rad)
-            if t_s < t0 + seg.duration_s or seg is self.segments[-1]:
+            table.append((t0, seg, start_p, end_p - start_p, start_r, end_r - start_r))
+            start_p, start_r, t0 = end_p, end_r, t0 + seg.duration_s
+        object.__setattr__(self, "_table", tuple(table))
+
+    def target(self, t_s: float) -> OperatorTarget:
+        last = self._table[-1]
+        for row in self._table:
+            t0, seg, start_p, delta_p, start_r, delta_r = row
+            if t_s < t0 + seg.duration_s or row is last:
                 tau = min(max((t_s - t0) / seg.duration_s, 0.0), 1.0)
                 s = _min_jerk(tau)
-                p = start_p + s * (end_p - start_p)
+                p = start_p + s * delta_p
                 if seg.orbit_radius_m > 0.0:
                     p = p + _orbit(seg, t_s - t0, tau)
-                r = start_r + s * (end_r - start_r)
+                r = start_r + s * delta_r
                 return OperatorTarget(p, r, seg.grip, seg.phase, seg.clutch)
-            start_p, start_r, t0 = end_p, end_r, t0 + seg.duration_s
         raise AssertionError("unreachable")
 
     def phases(self, period_s: float) -> np.ndarray:

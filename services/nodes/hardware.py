@@ -66,7 +66,11 @@ class MasterArmNode(ArmNode):
         # The button as the operator holds it during this period: the next read reports it.
         self.clutch = target.clutch
         if target.grip > 0.0:
-            self.arm.set_hand_target(self.target_m, ep.from_matrix_unchecked(R), target.grip)
+            # Finite by construction, the grip in [0, 1] (the Segment checks it): no per-tick
+            # input checks; the quaternion normalised as set_hand_target does.
+            eps = ep.from_matrix_unchecked(R)
+            eps = eps / float(np.sqrt(eps @ eps))
+            self.arm.set_hand_target_unchecked(self.target_m, eps, float(target.grip))
         else:
             self.arm.release_hand()
         super().apply(tau)
