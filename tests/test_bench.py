@@ -13,7 +13,7 @@ import pytest
 from services.bench import print_table, run_all, runner
 from services.bench.cli import bench_command
 from services.bench.procstat import CpuSampler, thread_cpu_s
-from services.bench.realtime import loop_figures
+from services.bench.realtime import cpu_figures, loop_figures
 from services.bench.result import entry, percentiles_us
 
 ENTRY_KEYS = {"figures", "figure", "target", "unit", "kind", "ratio", "met", "command"}
@@ -106,6 +106,20 @@ def test_percentiles_and_loop_figures():
     assert set(rows) == {"master"}
     assert rows["master"]["deadline_misses_pct"] == pytest.approx(0.5)
     assert rows["master"]["cpu_cores_over_run"] == pytest.approx(0.5)
+
+
+def test_cell_cpu_figures_sum_the_services_and_convert_to_us_per_tick():
+    sample = {"wall_s": 2.0, "cores": {
+        "master": {"total": 0.25, "main": 0.2, "app-*": 0.05},
+        "slave-hw": {"total": 0.4, "main": 0.35}}}
+    flat = cpu_figures(sample, rate_hz=1000.0)
+    assert flat["realtime_cell_cpu_cores"] == pytest.approx(0.65)
+    assert flat["master.cpu_us_per_tick"] == pytest.approx(250.0)
+    assert flat["slave-hw.main_cores"] == pytest.approx(0.35)
+    assert flat["master.cpu_us_per_tick"] == pytest.approx(
+        1e6 * flat["master.cores"] / 1000.0)
+    # A run that ended before the window closed has no figure (never a made-up zero).
+    assert math.isnan(cpu_figures({})["realtime_cell_cpu_cores"])
 
 
 def test_print_table_lists_every_benchmark(capsys):

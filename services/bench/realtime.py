@@ -7,7 +7,11 @@ period (start to start) p50/p99, p99 |period − 1 ms|, deadline misses (a perio
 1.5 ms), compute time, and the process's CPU seconds (whole life, start-up included).
 
 Targets, per loop and taken over the worst loop: p99 period error ≤ 500 µs, deadline misses
-< 0.5 % of the ticks. Nothing here tunes the services; this measures them as configured.
+< 0.5 % of the ticks. ``realtime_cell_cpu_cores`` is the CPU the four service processes (all
+their threads, Zenoh's included) use in steady state, per second of wall time: sampled from
+``/proc`` between 20 % and 90 % of the run (by the slave-hw's telemetry), so start-up and
+shutdown are left out; target ≤ 0.7 core, and its per-service figures in µs of CPU per tick.
+Nothing here tunes the services; this measures them as configured.
 """
 
 from __future__ import annotations
@@ -18,22 +22,75 @@ from services.bench.result import entry
 from services.config import load_config
 from services.procs import SERVICES
 
-__all__ = ["MISS_TARGET_PCT", "PERIOD_ERROR_TARGET_US", "bench", "loop_figures", "measure"]
+__all__ = ["CELL_CPU_TARGET_CORES", "MISS_TARGET_PCT", "PERIOD_ERROR_TARGET_US", "bench",
+           "loop_figures", "measure"]
 
 PERIOD_ERROR_TARGET_US = 500.0
 MISS_TARGET_PCT = 0.5
+#: The whole cell (four services and their Zenoh threads) at 1 kHz, in cores.
+CELL_CPU_TARGET_CORES = 0.7
+#: The steady-state window of the CPU sample, as fractions of the run's ticks.
+CPU_WINDOW = (0.2, 0.9)
+
+
+def _cpu_sampler(n_ticks: int, out: dict):
+    """A ``run_cell`` control hook: per-thread CPU of every service between the ticks of
+    :data:`CPU_WINDOW` (waits on the telemetry's progress, never sleeps)."""
+    from services.bench.procstat import CpuSampler
+
+    t_from, t_to = (int(f * n_ticks) for f in CPU_WINDOW)
+
+    def control(procs, run) -> None:
+        if not run.wait_progress("slave-hw", t_from, 120.0):
+            return
+        sampler = CpuSampler({name: p.pid for name, p in procs.items() if name in SERVICES})
+        sampler.start()
+        if run.wait_progress("slave-hw", t_to, 120.0):
+            sampler.stop()
+            out.update(cores=sampler.cores(), wall_s=sampler.wall_s, ticks=t_to - t_from)
+
+    return control
 
 
 def measure(max_ticks: int | None, **overrides) -> dict:
-    """``run_cell`` in realtime; returns ``{"finals", "ok", "wall_s", "ticks"}``."""
+    """``run_cell`` in realtime; returns ``{"finals", "ok", "wall_s", "ticks", "cpu"}``
+    (``cpu``: the steady-state sample of :func:`_cpu_sampler`, empty if the run ended
+    before the window closed)."""
     from services.orchestrator import run_cell
 
     cfg = load_config(None, {"run.clock": "realtime", "run.max_ticks": max_ticks,
                              "transport.prefix": f"bench{uuid.uuid4().hex[:10]}",
                              **overrides})
-    run = run_cell(cfg)
+    n = cfg.run.max_ticks or build_scenario_ticks(cfg)
+    cpu: dict = {}
+    run = run_cell(cfg, control=_cpu_sampler(n, cpu))
     return {"finals": run.finals, "ok": run.ok, "wall_s": run.wall_s, "ticks": run.records.n,
-            "exit_codes": run.exit_codes, "complete": run.complete}
+            "exit_codes": run.exit_codes, "complete": run.complete, "cpu": cpu}
+
+
+def build_scenario_ticks(cfg) -> int:
+    """Ticks of the configured operator scenario."""
+    from services.nodes import build
+
+    return build.scenario_of(cfg).ticks(1.0 / cfg.run.rate_hz)
+
+
+def cpu_figures(cpu: dict, rate_hz: float = 1000.0) -> dict[str, float | None]:
+    """The cell's steady-state cores and, per service, its cores (main thread and Zenoh's
+    threads apart) and µs of CPU per tick."""
+    cores = cpu.get("cores") or {}
+    if not cores:
+        return {"realtime_cell_cpu_cores": float("nan")}
+    flat: dict[str, float | None] = {
+        "realtime_cell_cpu_cores": round(sum(c.get("total", 0.0) for c in cores.values()), 3),
+        "sample_wall_s": round(cpu.get("wall_s", 0.0), 3),
+    }
+    for name, threads in cores.items():
+        total = threads.get("total", 0.0)
+        flat[f"{name}.cores"] = total
+        flat[f"{name}.main_cores"] = threads.get("main", 0.0)
+        flat[f"{name}.cpu_us_per_tick"] = round(1e6 * total / rate_hz, 1)
+    return flat
 
 
 def loop_figures(finals: dict, rate_hz: float = 1000.0) -> dict[str, dict]:
@@ -84,6 +141,7 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
     flat["worst_deadline_misses_pct"] = _worst(per_loop, "deadline_misses_pct")
     flat["total_cpu_s"] = sum(row["cpu_s"] or 0.0 for row in per_loop.values())
     command = "teleop bench --only realtime"
+    cpu = cpu_figures(res["cpu"])
     note = ("4 processes over Zenoh on loopback, demo scenario, 1 kHz, normal scheduling; "
             "worst loop; CPU seconds include each process's start-up")
     if len(per_loop) < len(SERVICES):
@@ -95,4 +153,8 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
             {k: flat[k] for k in ("worst_deadline_misses_pct", "ticks", "run_ok")},
             "worst_deadline_misses_pct", MISS_TARGET_PCT, "%", command,
             note="per-loop figures under realtime_period_error"),
+        "realtime_cell_cpu_cores": entry(
+            cpu, "realtime_cell_cpu_cores", CELL_CPU_TARGET_CORES, "cores", command,
+            note="the four services' CPU (all threads) per wall second, steady state "
+                 f"(ticks {CPU_WINDOW[0]:.0%}-{CPU_WINDOW[1]:.0%} of the run)"),
     }

@@ -24,7 +24,8 @@ GROUPS: dict[str, tuple[Callable[[bool, dict], dict[str, dict]], tuple[str, ...]
     "codec": (codec.bench, ("codec",)),
     "zenoh": (zenoh_raw.bench, ("zenoh_raw_rtt",)),
     "e2e": (e2e.bench, ("e2e_latency",)),
-    "realtime": (realtime.bench, ("realtime_period_error", "realtime_deadline_misses")),
+    "realtime": (realtime.bench, ("realtime_period_error", "realtime_deadline_misses",
+                                   "realtime_cell_cpu_cores")),
 }
 ENTRIES = {name: group for group, (_, names) in GROUPS.items() for name in names}
 
