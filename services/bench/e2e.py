@@ -7,12 +7,18 @@ timestamps both ends. This process plays the master: at 1 kHz it builds a ``Peer
 :mod:`services.bench.e2e_peer`, runs the slave controller's real path (decode, filter, node
 step, encode, put on ``slave/hw/torque_cmd``) and stamps each stage.
 
-One-way latency = torque ``put`` returned in the peer − the pose's ``stamp_ns``. It does not
-include the wait for the slave loop's next tick (in the running stack the slave uses a pose
-at its next 1 kHz tick, on average half a period later): that is sampling, not transport.
-Target: p50 ≤ 1.5 × half of raw Zenoh's round trip p50 (paced at 1 kHz, indirect callback,
-:mod:`services.bench.zenoh_raw`) measured in the same run. The round trip seen here
-(pose stamped → torque received back) is reported too.
+Reported apart, each against raw zenoh-python's one-way time of the same run (half its
+round trip p50, paced at 1 kHz, indirect callback, :mod:`services.bench.zenoh_raw`):
+
+- ``e2e_network_hop``: pose stamped at the master → decoded, filtered and usable in the
+  slave's inbox (our encode, put, Zenoh, receive path, decode); target ≤ 1.3 × raw one way;
+- ``e2e_slave_compute``: the slave's work once the pose is in its inbox — wake-up, node
+  step, torque build, encode and put; target ≤ 150 µs (the per-service budget of a tick).
+
+Neither includes the wait for the slave loop's next tick (sampling, not transport): the whole
+pose → torque put in the running cell is ``realtime_pose_to_torque``
+(:mod:`services.bench.realtime`). The round trip seen here (pose stamped → torque received
+back) is reported too.
 """
 
 from __future__ import annotations
@@ -38,9 +44,10 @@ from services.wire import StreamPublisher, pose_msg
 from sim_hw.slave_site import SLAVE_HOME_Q
 from teleop_core.messages import SafetyState, decode
 
-__all__ = ["TARGET_FACTOR", "bench", "measure"]
+__all__ = ["COMPUTE_TARGET_US", "HOP_TARGET_FACTOR", "bench", "measure"]
 
-TARGET_FACTOR = 1.5
+HOP_TARGET_FACTOR = 1.3
+COMPUTE_TARGET_US = 150.0
 WARMUP = 500  # the slave engages and ramps up over the first few hundred poses
 _TIMEOUT_S = 30.0
 
@@ -136,7 +143,8 @@ def _raw_paced_p50_us(quick: bool, context: dict) -> float:
 
 
 def bench(quick: bool, context: dict) -> dict[str, dict]:
-    """``{"e2e_latency": entry}`` for :func:`services.bench.run_all`."""
+    """``{"e2e_network_hop": entry, "e2e_slave_compute": entry}`` for
+    :func:`services.bench.run_all`."""
     res = measure(1000 if quick else 5000)
     raw_p50 = _raw_paced_p50_us(quick, context)
     rows = res["rows"]
@@ -150,6 +158,7 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
         "torque_build_encode": encoded - step,
         "torque_put": put - encoded,
         "one_way_without_node_step": (put - stamp) - (step - take),
+        "slave_compute": put - rx,
         "round_trip": res["round_trip_ns"],
     }
     figures: dict[str, float | int | bool] = {
@@ -163,9 +172,15 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
         figures[f"{name}_p99_us"] = stats["p99_us"]
     figures["raw_zenoh_rtt_paced_p50_us"] = raw_p50
     figures["raw_zenoh_half_rtt_p50_us"] = raw_p50 / 2
-    return {"e2e_latency": entry(
-        figures, "one_way_p50_us", TARGET_FACTOR * raw_p50 / 2, "µs", "teleop bench --only e2e",
-        note="master pose stamped -> slave torque put (real slave path: decode, filter, node "
-             "step, encode, put), 1 kHz, one host's monotonic clock; target 1.5 x half of "
-             "raw Zenoh's paced RTT p50 of this run",
-    )}
+    command = "teleop bench --only e2e"
+    return {
+        "e2e_network_hop": entry(
+            figures, "send_transit_decode_p50_us", HOP_TARGET_FACTOR * raw_p50 / 2, "µs",
+            command, note="master pose stamped -> decoded and filtered in the slave's inbox, "
+                          "1 kHz, one host's monotonic clock; target 1.3 x raw Zenoh's one way "
+                          "(half its paced RTT p50) of this run"),
+        "e2e_slave_compute": entry(
+            {k: figures[k] for k in figures if not k.startswith(("send_", "round_", "raw_"))},
+            "slave_compute_p50_us", COMPUTE_TARGET_US, "µs", command,
+            note="pose in the inbox -> torque put: wake-up, node step, torque encode and put"),
+    }

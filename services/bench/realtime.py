@@ -22,13 +22,23 @@ from services.bench.result import entry
 from services.config import load_config
 from services.procs import SERVICES
 
-__all__ = ["CELL_CPU_TARGET_CORES", "MISS_TARGET_PCT", "PERIOD_ERROR_TARGET_US", "bench",
-           "loop_figures", "measure"]
+__all__ = [
+    "CELL_CPU_TARGET_CORES",
+    "MISS_TARGET_PCT",
+    "PERIOD_ERROR_TARGET_US",
+    "POSE_TO_TORQUE_MARGIN_US",
+    "bench",
+    "loop_figures",
+    "measure",
+]
 
 PERIOD_ERROR_TARGET_US = 500.0
 MISS_TARGET_PCT = 0.5
 #: The whole cell (four services and their Zenoh threads) at 1 kHz, in cores.
 CELL_CPU_TARGET_CORES = 0.7
+#: The whole pose → torque put in the running cell, beyond one period (µs): the slave uses a
+#: master pose at its next tick (sampling), then computes and puts its torque.
+POSE_TO_TORQUE_MARGIN_US = 150.0
 #: The steady-state window of the CPU sample, as fractions of the run's ticks.
 CPU_WINDOW = (0.2, 0.9)
 
@@ -66,6 +76,16 @@ def measure(max_ticks: int | None, **overrides) -> dict:
     run = run_cell(cfg, control=_cpu_sampler(n, cpu))
     return {"finals": run.finals, "ok": run.ok, "wall_s": run.wall_s, "ticks": run.records.n,
             "exit_codes": run.exit_codes, "complete": run.complete, "cpu": cpu}
+
+
+def _latency_figures(per_loop: dict[str, dict]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for side in ("slave", "master"):
+        row = per_loop.get(side, {})
+        for q in ("p50", "p99"):
+            value = row.get(f"pose_to_torque_{q}_us")
+            out[f"{side}_pose_to_torque_{q}_us"] = float("nan") if value is None else value
+    return out
 
 
 def build_scenario_ticks(cfg) -> int:
@@ -113,6 +133,8 @@ def loop_figures(finals: dict, rate_hz: float = 1000.0) -> dict[str, dict]:
             "compute_p50_us": loop.get("compute_p50_us"),
             "compute_p99_us": loop.get("compute_p99_us"),
             "cpu_s": loop.get("cpu_s"),
+            "pose_to_torque_p50_us": loop.get("pose_to_torque_p50_us"),
+            "pose_to_torque_p99_us": loop.get("pose_to_torque_p99_us"),
             "cpu_cores_over_run": None if not ticks or loop.get("cpu_s") is None
             else loop["cpu_s"] / (ticks / rate_hz),
         }
@@ -142,8 +164,8 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
     flat["total_cpu_s"] = sum(row["cpu_s"] or 0.0 for row in per_loop.values())
     command = "teleop bench --only realtime"
     cpu = cpu_figures(res["cpu"])
-    note = ("4 processes over Zenoh on loopback, demo scenario, 1 kHz, normal scheduling; "
-            "worst loop; CPU seconds include each process's start-up")
+    note = ("4 processes over Zenoh on loopback, demo scenario, 1 kHz, the realtime set-up "
+            "of run.*; worst loop; CPU seconds include each process's start-up")
     if len(per_loop) < len(SERVICES):
         note += f"; only {sorted(per_loop)} reported loop statistics"
     return {
@@ -153,6 +175,12 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
             {k: flat[k] for k in ("worst_deadline_misses_pct", "ticks", "run_ok")},
             "worst_deadline_misses_pct", MISS_TARGET_PCT, "%", command,
             note="per-loop figures under realtime_period_error"),
+        "realtime_pose_to_torque": entry(
+            _latency_figures(per_loop), "slave_pose_to_torque_p50_us",
+            1e6 / 1000.0 + POSE_TO_TORQUE_MARGIN_US, "µs", command,
+            note="master pose stamped -> the slave's torque put in the running cell (one "
+                 "host's monotonic clock): sampling at the slave's next tick, transport, "
+                 "compute; target one period + 150 µs"),
         "realtime_cell_cpu_cores": entry(
             cpu, "realtime_cell_cpu_cores", CELL_CPU_TARGET_CORES, "cores", command,
             note="the four services' CPU (all threads) per wall second, steady state "

@@ -23,9 +23,9 @@ GROUPS: dict[str, tuple[Callable[[bool, dict], dict[str, dict]], tuple[str, ...]
     "reference": (reference.bench, ("reference_loop",)),
     "codec": (codec.bench, ("codec",)),
     "zenoh": (zenoh_raw.bench, ("zenoh_raw_rtt",)),
-    "e2e": (e2e.bench, ("e2e_latency",)),
+    "e2e": (e2e.bench, ("e2e_network_hop", "e2e_slave_compute")),
     "realtime": (realtime.bench, ("realtime_period_error", "realtime_deadline_misses",
-                                   "realtime_cell_cpu_cores")),
+                                   "realtime_cell_cpu_cores", "realtime_pose_to_torque")),
 }
 ENTRIES = {name: group for group, (_, names) in GROUPS.items() for name in names}
 

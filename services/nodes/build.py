@@ -1,7 +1,8 @@
 """Build the four nodes of a cell from its :class:`~services.config.CellConfig`.
 
 The reference loop and every service process call these same factories, so that they run
-identical objects with identical parameters.
+identical objects with identical parameters. The controllers are teleop_core's, with their
+default tick compiled (:mod:`teleop_kernels.controllers`).
 """
 
 from __future__ import annotations
@@ -15,18 +16,19 @@ from sim_hw.gravity import GravityModel
 from sim_hw.master_site import KraftMasterSim
 from sim_hw.scenarios import Scenario, get_scenario
 from sim_hw.slave_site import SLAVE_HOME_Q, IiwaSlaveSim
-from teleop_core.control import MasterController, SlaveController
 from teleop_core.control.euler_angle import ZyzCoupling
 from teleop_core.control.pose import coupling_error
 from teleop_core.friction import kraft_default_preload
 from teleop_core.kinematics import kraft_master, slave_arm
 from teleop_core.safety.state_machine import SafetyMachine
+from teleop_kernels.controllers import CompiledMasterController, CompiledSlaveController
 
 __all__ = [
     "build_master_arm",
     "build_master_control",
     "build_slave_arm",
     "build_slave_control",
+    "compile_controllers",
     "scenario_of",
 ]
 
@@ -53,12 +55,30 @@ def build_slave_arm(config) -> ArmNode:
 
 
 def build_master_control(config) -> MasterControlNode:
+    return MasterControlNode(_master_controller(config), SafetyMachine("master", config.safety))
+
+
+def build_slave_control(config) -> SlaveControlNode:
+    gravity = GravityModel.for_slave(config.slave_site)
+    return SlaveControlNode(_slave_controller(config), SafetyMachine("slave", config.safety),
+                            gravity)
+
+
+def compile_controllers(config) -> None:
+    """Compile both controllers' kernels (numba keeps them in its on-disk cache), e.g. once
+    in a parent process before it starts the services, so that they load the compiled code
+    instead of each compiling it at start-up."""
+    _master_controller(config)
+    _slave_controller(config)
+
+
+def _master_controller(config) -> CompiledMasterController:
     model = kraft_master()
     ctl = config.control
     preload = None
     if ctl.preload:
         preload = kraft_default_preload(model.effort_limit_nm, fractions=ctl.preload_fractions)
-    controller = MasterController(
+    controller = CompiledMasterController(
         model,
         ctl.gains.master_gains,
         config.mapping.mapping(),
@@ -70,20 +90,21 @@ def build_master_control(config) -> MasterControlNode:
     if ctl.passivity.enabled:
         controller.enable_passivity(ctl.passivity, 1.0 / config.run.rate_hz, 1.0 / ctl.gains.alpha)
     controller.zones = ctl.zones.zone_set("master")
-    return MasterControlNode(controller, SafetyMachine("master", config.safety))
+    controller.warm_up()
+    return controller
 
 
-def build_slave_control(config) -> SlaveControlNode:
+def _slave_controller(config) -> CompiledSlaveController:
     model = slave_arm()
     ctl = config.control
     elbow = ctl.elbow_target_m
     if elbow is None:
         elbow = model.elbow_position(SLAVE_HOME_Q)
-    controller = SlaveController(
+    controller = CompiledSlaveController(
         model, ctl.gains, np.asarray(elbow, dtype=float), ctl.slave_limits, _orientation(config)
     )
     if ctl.passivity.enabled:
         controller.enable_passivity(ctl.passivity, 1.0 / config.run.rate_hz, 1.0)
     controller.zones = ctl.zones.zone_set("slave")
-    gravity = GravityModel.for_slave(config.slave_site)
-    return SlaveControlNode(controller, SafetyMachine("slave", config.safety), gravity)
+    controller.warm_up()
+    return controller

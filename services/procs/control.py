@@ -207,6 +207,8 @@ def main(config, name: str) -> int:
                 return pose_msg(pose_pub, sample, used)
 
             torque_pub.put(make_torque())
+            if not lockstep and used is not None:
+                stats.latency(used.stamp_ns)
             pose_pub.put(make_pose())
             resender.sent((torque_pub, make_torque), (pose_pub, make_pose))
             stats.end()

@@ -62,6 +62,8 @@ class LoopStats:
         self.deadline_ns = deadline_ns
         self.periods: list[int] = []
         self.computes: list[int] = []
+        #: Controllers: peer pose stamped → this tick's torque put, ns (see :meth:`latency`).
+        self.latencies: list[int] = []
         self._last_start: int | None = None
         self._start = 0
 
@@ -73,6 +75,12 @@ class LoopStats:
 
     def end(self) -> None:
         self.computes.append(time.monotonic_ns() - self._start)
+
+    def latency(self, stamp_ns: int) -> None:
+        """Record the time from ``stamp_ns`` (the peer pose's header stamp, the sender's
+        monotonic clock) to now: meaningful where sender and receiver share one monotonic
+        clock (one host), as in ``teleop bench``."""
+        self.latencies.append(time.monotonic_ns() - stamp_ns)
 
     def last(self) -> tuple[int, int]:
         """(period, compute) of the tick just ended, ns (period 0 on the first tick)."""
@@ -98,4 +106,13 @@ class LoopStats:
             "compute_p50_us": float(np.percentile(c, 50)) if c.size else None,
             "compute_p99_us": float(np.percentile(c, 99)) if c.size else None,
             "deadline_misses": misses,
+            **_latency_summary(self.latencies),
         }
+
+
+def _latency_summary(latencies: list[int]) -> dict:
+    if not latencies:
+        return {}
+    lat = np.asarray(latencies, dtype=float) / 1e3
+    return {"pose_to_torque_p50_us": float(np.percentile(lat, 50)),
+            "pose_to_torque_p99_us": float(np.percentile(lat, 99))}

@@ -1,0 +1,142 @@
+"""Controllers whose tick is one compiled call (:mod:`teleop_kernels.tick`).
+
+:class:`CompiledMasterController` and :class:`CompiledSlaveController` are the numpy
+controllers of teleop_core with ``step`` replaced by the kernel wherever the kernel computes
+the same thing: Euler-parameter coupling, no passivity layer, no virtual walls, no force
+feedback (the defaults). Any other configuration runs the numpy ``step`` unchanged, so
+every feature keeps working; the kernel is a faster path, never a different law.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from teleop_core.control import MasterController, SlaveController
+from teleop_core.control.pose import CouplingError, PoseTwist, coupling_error
+from teleop_core.control.side import ControlTick
+from teleop_kernels import tick as K
+
+__all__ = ["CompiledMasterController", "CompiledSlaveController"]
+
+_ZERO13 = np.zeros(13)
+
+
+def _peer_vector(peer: PoseTwist | None) -> tuple[np.ndarray, bool]:
+    if peer is None:
+        return _ZERO13, False
+    return np.concatenate((peer.position_m, peer.eps, peer.linear_m_per_s,
+                           peer.angular_rad_per_s)), True
+
+
+class _Compiled:
+    """What both compiled controllers share: the model's and the limits' arrays, once."""
+
+    def _setup(self) -> None:
+        m = self.model
+        self._fixed = np.ascontiguousarray(m._fixed, dtype=float)
+        self._offsets = np.ascontiguousarray(m._offsets, dtype=float)
+        self._T_ft = np.ascontiguousarray(m.T_flange_tool, dtype=float)
+        self._limits = (self._wrench_limit.max_force_n, self._wrench_limit.max_torque_nm,
+                        np.ascontiguousarray(self._velocity_limit.limit_rad_per_s, dtype=float),
+                        float(self._velocity_limit.damping_nm_s_per_rad),
+                        np.ascontiguousarray(self._actuated, dtype=float),
+                        np.ascontiguousarray(self._torque_limit.limit_nm, dtype=float))
+        self._kp = np.ascontiguousarray(self.kp, dtype=float)
+        self._kv = np.ascontiguousarray(self.kv, dtype=float)
+
+    def _mapping_args(self) -> tuple:
+        mp = self.mapping
+        return (float(mp.scale), np.ascontiguousarray(mp.R_slave_master, dtype=float),
+                bool(mp._unrotated), np.ascontiguousarray(mp.p_offset_m, dtype=float),
+                np.ascontiguousarray(mp.R_align, dtype=float))
+
+    def _kernel_applies(self) -> bool:
+        return (self.passivity is None and self.zones is None
+                and self.orientation is coupling_error)
+
+    def _tick(self, out: np.ndarray, n: int, coupled: bool) -> ControlTick:
+        tau, tau_law, own = out[:n], out[n:2 * n], out[2 * n:2 * n + 13]
+        a = 2 * n + 13
+        flags = out[a + 28:a + 32]
+        err = None
+        if flags[K.HAS_ERROR]:
+            W = out[a + 12:a + 21].reshape(3, 3)
+            err = CouplingError(out[a:a + 6], out[a + 6:a + 12], W, float(out[a + 21]), W, W)
+        active = []
+        if coupled and flags[K.WRENCH_ACTIVE]:
+            active.append("wrench")
+        if flags[K.VELOCITY_ACTIVE]:
+            active.append("velocity")
+        if flags[K.TORQUE_ACTIVE]:
+            active.append("torque")
+        pose = PoseTwist(own[:3], own[3:7], own[7:10], own[10:13])
+        return ControlTick(tau, tau_law, pose, err, out[a + 22:a + 28], tuple(active), None)
+
+    def warm_up(self) -> None:
+        """Compile the kernel (or load it from numba's cache: ~1 s, against ~15 s for a
+        first compile on the 2-core reference machine) before a loop's first tick."""
+        zeros = np.zeros(self.model.dof)
+        if isinstance(self, SlaveController):
+            self.step(zeros, zeros, None, zeros)
+        else:
+            self.step(zeros, zeros, None)
+
+    def _checked_q(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.model.dof,):
+            raise ValueError(f"q: expected shape ({self.model.dof},), got {q.shape}")
+        return np.ascontiguousarray(q), np.ascontiguousarray(qd, dtype=float)
+
+
+class CompiledMasterController(_Compiled, MasterController):
+    """:class:`MasterController` whose default tick is :func:`teleop_kernels.tick.master_tick`."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._setup()
+        pre = self.preload
+        n = self.model.dof
+        self._preload = (pre is not None,
+                         np.ascontiguousarray(pre._inv_t if pre is not None else np.zeros(n)),
+                         np.ascontiguousarray(pre._p if pre is not None else np.zeros(n)))
+
+    def step(self, q, qd, peer: PoseTwist | None, gain_scale: float = 1.0,
+             peer_energy_j: float = 0.0, peer_wrench=None) -> ControlTick:
+        feedback = self.force_feedback_gain > 0.0 and peer_wrench is not None
+        if feedback or not self._kernel_applies():
+            return super().step(q, qd, peer, gain_scale, peer_energy_j, peer_wrench)
+        q, qd = self._checked_q(q, qd)
+        peer_v, has_peer = _peer_vector(peer)
+        out = K.master_tick(q, qd, peer_v, has_peer, float(gain_scale), self._fixed,
+                            self._offsets, self._T_ft, *self._mapping_args(), self._kp,
+                            self._kv, *self._limits, *self._preload)
+        return self._tick(out, q.shape[0], has_peer and gain_scale != 0.0)
+
+
+class CompiledSlaveController(_Compiled, SlaveController):
+    """:class:`SlaveController` whose default tick is :func:`teleop_kernels.tick.slave_tick`."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._setup()
+        k = self.model.elbow_joint
+        has_elbow = k is not None and self.elbow_target_m is not None
+        self._elbow = (k if has_elbow else -1,
+                       np.ascontiguousarray(self.elbow_target_m if has_elbow else np.zeros(3),
+                                            dtype=float),
+                       np.ascontiguousarray(self.k_elb, dtype=float) * np.ones(3),
+                       float(self.k_damp))
+
+    def step(self, q, qd, peer: PoseTwist | None, tau_grav=None, gain_scale: float = 1.0,
+             tau_extra=None, peer_energy_j: float = 0.0) -> ControlTick:
+        if tau_grav is None or not self._kernel_applies():
+            return super().step(q, qd, peer, tau_grav, gain_scale, tau_extra, peer_energy_j)
+        q, qd = self._checked_q(q, qd)
+        peer_v, has_peer = _peer_vector(peer)
+        extra = np.zeros(q.shape[0]) if tau_extra is None else tau_extra
+        out = K.slave_tick(q, qd, peer_v, has_peer, float(gain_scale), self._fixed,
+                           self._offsets, self._T_ft, *self._mapping_args(), self._kp,
+                           self._kv, *self._limits, *self._elbow,
+                           np.ascontiguousarray(tau_grav, dtype=float),
+                           np.ascontiguousarray(extra, dtype=float), tau_extra is not None)
+        return self._tick(out, q.shape[0], has_peer and gain_scale != 0.0)

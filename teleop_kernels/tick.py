@@ -1,0 +1,199 @@
+"""One controller tick as one compiled call: the kinematics, the coupling law of eq. (36a)
+or (36b) (+ τ_red of eq. 28 on the slave, + the preload function of Fig. 4 on the master),
+then the limits in the order of :class:`teleop_core.control.side.SideController`: the
+Cartesian wrench limit before the Jacobian transpose, the velocity limit's braking torque,
+the torque limit last (a non-finite torque becomes a zero command).
+
+The numpy path (``MasterController.step`` / ``SlaveController.step``) is the readable
+reference; these kernels compute the same quantities for its default configuration (Euler
+parameters, no passivity layer, no virtual walls, no force feedback) and agree with it to
+round-off (tests/test_kernels.py).
+
+Output layout (:data:`OUT_FIELDS`): one fresh float64 array per call, sliced by the caller.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from teleop_kernels.kinematics import JIT, coupling_error, fk_jacobian, map_state
+
+__all__ = ["OUT_FIELDS", "master_tick", "out_size", "slave_tick"]
+
+#: (name, length) of the output array, in order; ``n`` is the arm's dof.
+OUT_FIELDS = (("tau", "n"), ("tau_law", "n"), ("own", 13), ("e", 6), ("e_dot", 6), ("W", 9),
+              ("delta_eps4", 1), ("wrench", 6), ("flags", 4))
+#: flags: has an error (a peer pose was given), wrench / velocity / torque limit active.
+HAS_ERROR, WRENCH_ACTIVE, VELOCITY_ACTIVE, TORQUE_ACTIVE = range(4)
+
+
+def out_size(n: int) -> int:
+    return sum(n if size == "n" else size for _, size in OUT_FIELDS)
+
+
+@njit(**JIT)
+def _law(J, e, e_dot, W, kp, kv, gain_scale, max_f, max_m, sign, wrench, tau):
+    """``τ = ±J_εᵀ (K_p e + K_v ė)`` of eq. (36a/b), ``J_εᵀ w = J_fᵀ [w_v; Wᵀ w_o]``, with the
+    wrench limit (force and δε̂ parts scaled to their norms) on ``gain_scale · w``.
+    Returns whether the wrench limit was active."""
+    for r in range(6):
+        w = kp[r] * e[r] + kv[r] * e_dot[r]
+        wrench[r] = gain_scale * w if gain_scale != 1.0 else w
+    f = math.sqrt(wrench[0] * wrench[0] + wrench[1] * wrench[1] + wrench[2] * wrench[2])
+    m = math.sqrt(wrench[3] * wrench[3] + wrench[4] * wrench[4] + wrench[5] * wrench[5])
+    active = not (f <= max_f and m <= max_m)
+    if active:
+        if f > max_f:
+            for r in range(3):
+                wrench[r] *= max_f / f
+        if m > max_m:
+            for r in range(3, 6):
+                wrench[r] *= max_m / m
+    g = np.empty(6)
+    for r in range(3):
+        g[r] = wrench[r]
+        g[r + 3] = W[0, r] * wrench[3] + W[1, r] * wrench[4] + W[2, r] * wrench[5]
+    n = J.shape[1]
+    for i in range(n):
+        acc = 0.0
+        for r in range(6):
+            acc += J[r, i] * g[r]
+        tau[i] = -acc if sign < 0.0 else acc
+    return active
+
+
+@njit(**JIT)
+def _finish(tau_law, qd, v_max, damping, actuated, limit, out_tau, flags):
+    """The velocity limit (``τ −= d (q̇ − clip(q̇, ±v))``), the actuation mask, the torque
+    limit (clip to ±limit; non-finite → zeros)."""
+    n = tau_law.shape[0]
+    fast = True
+    for i in range(n):
+        if not abs(qd[i]) <= v_max[i]:
+            fast = False
+    v_active = False
+    for i in range(n):
+        out_tau[i] = tau_law[i]
+    if not fast:
+        for i in range(n):
+            excess = qd[i] - min(max(qd[i], -v_max[i]), v_max[i])
+            if excess != 0.0:
+                v_active = True
+        if v_active:
+            for i in range(n):
+                out_tau[i] = tau_law[i] - damping * (qd[i] - min(max(qd[i], -v_max[i]), v_max[i]))
+    for i in range(n):
+        out_tau[i] = out_tau[i] * actuated[i]
+    within, finite = True, True
+    for i in range(n):
+        if not abs(out_tau[i]) <= limit[i]:
+            within = False
+        if not math.isfinite(out_tau[i]):
+            finite = False
+    t_active = False
+    if not within:
+        if not finite:
+            for i in range(n):
+                out_tau[i] = 0.0
+            t_active = True
+        else:
+            for i in range(n):
+                clipped = min(max(out_tau[i], -limit[i]), limit[i])
+                if clipped != out_tau[i]:
+                    t_active = True
+                out_tau[i] = clipped
+    flags[VELOCITY_ACTIVE] = 1.0 if v_active else 0.0
+    flags[TORQUE_ACTIVE] = 1.0 if t_active else 0.0
+
+
+@njit(**JIT)
+def _views(out, n):
+    a = 2 * n
+    return (out[:n], out[n:a], out[a:a + 13], out[a + 13:a + 19], out[a + 19:a + 25],
+            out[a + 25:a + 34].reshape((3, 3)), out[a + 34:a + 35], out[a + 35:a + 41],
+            out[a + 41:a + 45])
+
+
+@njit(**JIT)
+def master_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool,
+                scale, R_map, unrotated, p_offset, R_align, kp, kv, max_f, max_m,
+                v_max, damping, actuated, limit, preload, preload_inv_t, preload_p):
+    """:meth:`teleop_core.control.MasterController.step` (eq. 36a, then the preload
+    function of Fig. 4: ``τ + p · clip(τ / t, −1, 1)``, then the limits). ``peer`` is the
+    slave's pose ``[x, ε, v, ω]`` (13,) in the common frame."""
+    n = q.shape[0]
+    out = np.zeros(2 * n + 45)
+    tau, tau_law, own, e, e_dot, W, d4, wrench, flags = _views(out, n)
+    frames = np.empty((n, 4, 4))
+    T_tool = np.empty((4, 4))
+    J_base = np.empty((6, n))
+    J = np.empty((6, n))
+    fk_jacobian(q, fixed, offsets, T_flange_tool, frames, T_tool, J_base)
+    map_state(T_tool, J_base, qd, scale, R_map, unrotated, p_offset, R_align, J, own)
+    if has_peer:
+        d4[0] = coupling_error(own, peer, e, e_dot, W)
+        flags[HAS_ERROR] = 1.0
+    if has_peer and gain_scale != 0.0:
+        if _law(J, e, e_dot, W, kp, kv, gain_scale, max_f, max_m, 1.0, wrench, tau_law):
+            flags[WRENCH_ACTIVE] = 1.0
+        if preload:
+            for i in range(n):
+                tau_law[i] = tau_law[i] + preload_p[i] * min(max(tau_law[i] * preload_inv_t[i],
+                                                                 -1.0), 1.0)
+    _finish(tau_law, qd, v_max, damping, actuated, limit, tau, flags)
+    return out
+
+
+@njit(**JIT)
+def slave_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool,
+               scale, R_map, unrotated, p_offset, R_align, kp, kv, max_f, max_m,
+               v_max, damping, actuated, limit, elbow, elbow_target, k_elb, k_damp,
+               tau_grav, tau_extra, has_extra):
+    """:meth:`teleop_core.control.SlaveController.step`: ``τ_grav + τ_red + τ_extra +
+    gain_scale · τ_coupling`` (eqs. 36b, 28), then the limits. ``peer`` is the mapped
+    master pose (13,); ``elbow`` the elbow joint's index (−1: none, τ_red is the damping
+    ``−k_damp q̇`` alone)."""
+    n = q.shape[0]
+    out = np.zeros(2 * n + 45)
+    tau, tau_law, own, e, e_dot, W, d4, wrench, flags = _views(out, n)
+    frames = np.empty((n, 4, 4))
+    T_tool = np.empty((4, 4))
+    J_base = np.empty((6, n))
+    J = np.empty((6, n))
+    fk_jacobian(q, fixed, offsets, T_flange_tool, frames, T_tool, J_base)
+    map_state(T_tool, J_base, qd, scale, R_map, unrotated, p_offset, R_align, J, own)
+    for i in range(n):  # τ_red = J_elbᵀ K_elb (x_elb,des − x_elb) − k_damp q̇ (eq. 28)
+        tau_law[i] = -k_damp * qd[i]
+    if elbow >= 0:
+        pk = frames[elbow, :3, 3]
+        f = np.empty(3)
+        for r in range(3):
+            f[r] = k_elb[r] * (elbow_target[r] - pk[r])
+        for i in range(elbow + 1):
+            z = frames[i, :3, 2]
+            dx = pk[0] - frames[i, 0, 3]
+            dy = pk[1] - frames[i, 1, 3]
+            dz = pk[2] - frames[i, 2, 3]
+            jx, jy, jz = z[1] * dz - z[2] * dy, z[2] * dx - z[0] * dz, z[0] * dy - z[1] * dx
+            tau_law[i] = (jx * f[0] + jy * f[1] + jz * f[2]) - k_damp * qd[i]
+        for i in range(elbow + 1, n):  # the zero columns of J_elb (0 · NaN is NaN, as in numpy)
+            tau_law[i] = (0.0 * f[0] + 0.0 * f[1] + 0.0 * f[2]) - k_damp * qd[i]
+    for i in range(n):
+        tau_law[i] = tau_law[i] + tau_grav[i]
+    if has_extra:
+        for i in range(n):
+            tau_law[i] = tau_law[i] + tau_extra[i]
+    if has_peer:
+        d4[0] = coupling_error(peer, own, e, e_dot, W)
+        flags[HAS_ERROR] = 1.0
+    if has_peer and gain_scale != 0.0:
+        tau_c = np.empty(n)
+        if _law(J, e, e_dot, W, kp, kv, gain_scale, max_f, max_m, -1.0, wrench, tau_c):
+            flags[WRENCH_ACTIVE] = 1.0
+        for i in range(n):
+            tau_law[i] = tau_law[i] + tau_c[i]
+    _finish(tau_law, qd, v_max, damping, actuated, limit, tau, flags)
+    return out

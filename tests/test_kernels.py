@@ -1,0 +1,158 @@
+"""The compiled controller ticks (teleop_kernels) against teleop_core's numpy controllers.
+
+Both are built by the services' own factories; the numpy ``step`` of the parent class is
+the reference. Every output of a tick (torques before and after the limits, the own pose
+and twist, e, ė, W, δε4, the limited wrench, which limits acted) must agree to 1e-12,
+over random configurations, near the identity and near 180° of relative rotation (where
+q ≡ −q flips the slave's quaternion), with and without a peer, at zero, partial and full
+gain, and with every limit active.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from services.config import load_config
+from services.nodes import build
+from teleop_core.control import MasterController, SlaveController
+from teleop_core.control.pose import PoseTwist
+from teleop_kernels.controllers import CompiledMasterController, CompiledSlaveController
+
+TOL = 1e-12
+CFG = load_config(None, {})
+MASTER = build.build_master_control(CFG).controller
+SLAVE_NODE = build.build_slave_control(CFG)
+SLAVE = SLAVE_NODE.controller
+
+
+def _close(a, b, what: str) -> None:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a.shape == b.shape, what
+    scale = max(1.0, float(np.max(np.abs(b), initial=0.0)))
+    assert np.allclose(a, b, rtol=0.0, atol=TOL * scale, equal_nan=True), (what, a, b)
+
+
+def _same(compiled, reference) -> None:
+    _close(compiled.tau, reference.tau, "tau")
+    _close(compiled.tau_law, reference.tau_law, "tau_law")
+    for field in ("position_m", "eps", "linear_m_per_s", "angular_rad_per_s"):
+        _close(getattr(compiled.own, field), getattr(reference.own, field), field)
+    assert (compiled.error is None) == (reference.error is None)
+    if reference.error is not None:
+        for field in ("e", "e_dot", "W", "delta_eps4"):
+            _close(getattr(compiled.error, field), getattr(reference.error, field), field)
+    _close(compiled.wrench, reference.wrench, "wrench")
+    assert compiled.limits_active == reference.limits_active
+
+
+def _peer(own: PoseTwist, rotvec, offset, twist) -> PoseTwist:
+    """A peer pose near ``own``: moved by ``offset``, rotated by ``rotvec`` (scipy)."""
+    eps = (Rotation.from_rotvec(rotvec) * Rotation.from_quat(own.eps)).as_quat()
+    return PoseTwist(own.position_m + offset, eps, twist[:3], twist[3:])
+
+
+def _q(model, fractions) -> np.ndarray:
+    lo, hi = model.lower_rad, model.upper_rad
+    return lo + (hi - lo) * np.asarray(fractions[: model.dof])
+
+
+unit = st.floats(0.05, 0.95)
+vec3 = st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).map(np.array)
+vec6 = st.lists(st.floats(-3.0, 3.0), min_size=6, max_size=6).map(np.array)
+near_180 = st.floats(np.pi - 1e-3, np.pi - 1e-9)
+angles = st.one_of(st.floats(0.0, 1e-6), st.floats(0.0, 3.0), near_180)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(unit, min_size=7, max_size=7), st.lists(st.floats(-4.0, 4.0), min_size=7,
+                                                        max_size=7),
+       vec3, angles, vec3, vec6, st.sampled_from([0.0, 0.37, 1.0]), st.booleans())
+def test_master_tick_matches_the_numpy_controller(fq, fqd, axis, angle, offset, twist, gain,
+                                                  has_peer):
+    q, qd = _q(MASTER.model, fq), np.asarray(fqd[: MASTER.model.dof])
+    own = MasterController.step(MASTER, q, qd, None).own
+    n = np.linalg.norm(axis)
+    rotvec = axis / n * angle if n > 1e-9 else np.zeros(3)
+    peer = _peer(own, rotvec, 0.05 * offset, twist) if has_peer else None
+    reference = MasterController.step(MASTER, q, qd, peer, gain)
+    _same(MASTER.step(q, qd, peer, gain), reference)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(unit, min_size=7, max_size=7), st.lists(st.floats(-4.0, 4.0), min_size=7,
+                                                        max_size=7),
+       vec3, angles, vec3, vec6, st.sampled_from([0.0, 0.37, 1.0]), st.booleans(),
+       st.booleans())
+def test_slave_tick_matches_the_numpy_controller(fq, fqd, axis, angle, offset, twist, gain,
+                                                 has_peer, with_extra):
+    q, qd = _q(SLAVE.model, fq), np.asarray(fqd)
+    grav = SLAVE_NODE.dynamics.torque(q)
+    own = SlaveController.step(SLAVE, q, qd, None, grav).own
+    n = np.linalg.norm(axis)
+    rotvec = axis / n * angle if n > 1e-9 else np.zeros(3)
+    peer = _peer(own, rotvec, 0.05 * offset, twist) if has_peer else None
+    extra = 3.0 * np.sin(q) if with_extra else None
+    reference = SlaveController.step(SLAVE, q, qd, peer, grav, gain, extra)
+    _same(SLAVE.step(q, qd, peer, grav, gain, extra), reference)
+
+
+def _indexed_rotated_master() -> CompiledMasterController:
+    cfg = load_config(None, {"mapping.rotation_rpy_deg": [10.0, -20.0, 30.0]})
+    ctl = build.build_master_control(cfg).controller
+    q = _q(ctl.model, [0.3, 0.6, 0.4, 0.5, 0.7, 0.2])
+    T_slave = np.eye(4)
+    T_slave[:3, :3] = Rotation.from_rotvec([0.2, -0.1, 0.4]).as_matrix()
+    T_slave[:3, 3] = [0.5, 0.1, 0.3]
+    ctl.mapping = ctl.mapping.indexed(ctl.model.fk(q), T_slave)
+    return ctl
+
+
+def test_rotated_and_indexed_mapping_and_every_limit():
+    ctl = _indexed_rotated_master()
+    q = _q(ctl.model, [0.35, 0.55, 0.45, 0.5, 0.6, 0.3])
+    own = MasterController.step(ctl, q, np.zeros(6), None).own
+    far = _peer(own, [0.0, 2.5, 0.0], np.array([0.4, -0.3, 0.2]), np.zeros(6))
+    fast = np.full(6, 50.0)  # beyond every joint's velocity limit
+    for qd in (np.zeros(6), fast):
+        reference = MasterController.step(ctl, q, qd, far)
+        assert "wrench" in reference.limits_active
+        _same(ctl.step(q, qd, far), reference)
+    assert "velocity" in MasterController.step(ctl, q, fast, far).limits_active
+
+
+def test_a_non_finite_state_gives_a_zero_command_on_both_paths():
+    q = np.full(7, np.nan)
+    grav = np.zeros(7)
+    reference = SlaveController.step(SLAVE, q, np.zeros(7), None, grav)
+    compiled = SLAVE.step(q, np.zeros(7), None, grav)
+    assert np.array_equal(compiled.tau, np.zeros(7)) and "torque" in compiled.limits_active
+    _same(compiled, reference)
+
+
+def test_other_configurations_run_the_numpy_step(monkeypatch):
+    """Passivity, virtual walls, force feedback or Z-Y-Z coupling: the kernel does not
+    apply, the numpy step runs (and so every feature keeps its own tests)."""
+    calls = []
+    original = MasterController.step
+    monkeypatch.setattr(MasterController, "step",
+                        lambda self, *a, **k: calls.append(1) or original(self, *a, **k))
+    cfg = load_config(None, {"control.passivity.enabled": True})
+    ctl = build.build_master_control(cfg).controller
+    assert isinstance(ctl, CompiledMasterController)
+    calls.clear()
+    ctl.step(_q(ctl.model, [0.5] * 6), np.zeros(6), None)
+    assert calls == [1]
+    ctl_default = build.build_master_control(CFG).controller
+    calls.clear()
+    ctl_default.step(_q(ctl_default.model, [0.5] * 6), np.zeros(6), None)
+    assert calls == []  # the default tick never calls the numpy step
+
+
+@pytest.mark.parametrize("factory", [build.build_master_control, build.build_slave_control])
+def test_the_factories_build_compiled_controllers(factory):
+    ctl = factory(CFG).controller
+    assert isinstance(ctl, CompiledMasterController | CompiledSlaveController)
