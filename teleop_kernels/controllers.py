@@ -25,7 +25,7 @@ def _peer_vector(peer: PoseTwist | None) -> tuple[np.ndarray, bool]:
     if peer is None:
         return _ZERO13, False
     return np.concatenate((peer.position_m, peer.eps, peer.linear_m_per_s,
-                           peer.angular_rad_per_s)), True
+                           peer.angular_rad_per_s)), True  # a new, writable array
 
 
 class _Compiled:
@@ -85,7 +85,9 @@ class _Compiled:
         q = np.asarray(q, dtype=float)
         if q.shape != (self.model.dof,):
             raise ValueError(f"q: expected shape ({self.model.dof},), got {q.shape}")
-        return np.ascontiguousarray(q), np.ascontiguousarray(qd, dtype=float)
+        # Writable copies: a decoded message's arrays are read-only views, which numba
+        # would compile a second specialization for.
+        return np.array(q, dtype=float), np.array(qd, dtype=float)
 
 
 class CompiledMasterController(_Compiled, MasterController):
@@ -137,6 +139,6 @@ class CompiledSlaveController(_Compiled, SlaveController):
         out = K.slave_tick(q, qd, peer_v, has_peer, float(gain_scale), self._fixed,
                            self._offsets, self._T_ft, *self._mapping_args(), self._kp,
                            self._kv, *self._limits, *self._elbow,
-                           np.ascontiguousarray(tau_grav, dtype=float),
-                           np.ascontiguousarray(extra, dtype=float), tau_extra is not None)
+                           np.array(tau_grav, dtype=float), np.array(extra, dtype=float),
+                           tau_extra is not None)
         return self._tick(out, q.shape[0], has_peer and gain_scale != 0.0)
