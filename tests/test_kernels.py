@@ -156,3 +156,18 @@ def test_other_configurations_run_the_numpy_step(monkeypatch):
 def test_the_factories_build_compiled_controllers(factory):
     ctl = factory(CFG).controller
     assert isinstance(ctl, CompiledMasterController | CompiledSlaveController)
+
+
+def test_one_compiled_specialization_serves_decoded_read_only_arrays():
+    """A decoded message's arrays are read-only views: the controller must not make numba
+    compile a second specialization for them at the first tick of a loop."""
+    from teleop_kernels import tick as K
+
+    q = np.frombuffer(_q(MASTER.model, [0.5] * 6).tobytes())  # read-only, like a decode
+    assert not q.flags.writeable
+    MASTER.step(q, np.frombuffer(np.zeros(6).tobytes()), None)
+    qs = np.frombuffer(_q(SLAVE.model, [0.5] * 7).tobytes())
+    SLAVE.step(qs, np.frombuffer(np.zeros(7).tobytes()), None,
+               np.frombuffer(np.zeros(7).tobytes()))
+    assert len(K.master_tick.signatures) == 1
+    assert len(K.slave_tick.signatures) == 1
