@@ -39,6 +39,9 @@ class GravityModel(OwnsClient):
             self._client.getJointInfo(self._body, j)[2] != pybullet.JOINT_FIXED for j in range(n)
         )
         self._zeros = [0.0] * self._dof
+        self._shape = (self._dof,)
+        # Bound once: BulletClient resolves attributes on every access (the per-tick path).
+        self._inverse_dynamics = self._client.calculateInverseDynamics
 
     @classmethod
     def for_slave(cls, config=None) -> GravityModel:
@@ -54,10 +57,11 @@ class GravityModel(OwnsClient):
 
     def torque(self, q) -> np.ndarray:
         """Joint torques (N·m) that hold the arm still at ``q`` against gravity."""
-        q = as_array("q", q, (self._dof,))
-        tau = self._client.calculateInverseDynamics(self._body, q.tolist(), self._zeros,
-                                                    self._zeros)
-        return np.asarray(tau)
+        if not (type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._shape
+                and np.isfinite(q).all()):
+            q = as_array("q", q, (self._dof,))
+        tau = self._inverse_dynamics(self._body, q.tolist(), self._zeros, self._zeros)
+        return np.array(tau)
 
     def mass_matrix(self, q) -> np.ndarray:
         """dof×dof joint-space inertia matrix M(q) (kg·m²)."""

@@ -28,6 +28,7 @@ from sim_hw.physics import PhysicsConfig, make_client
 from sim_hw.pybullet_arm import PybulletArm
 from teleop_core._validate import as_array, as_unit_quaternion
 from teleop_core.kinematics import kraft_master
+from teleop_kernels.hand import hand_substep
 
 __all__ = ["MASTER_HOME_Q", "KraftMasterSim", "MasterSiteConfig"]
 
@@ -62,7 +63,16 @@ class KraftMasterSim(PybulletArm):
                          MASTER_HOME_Q)
         self._friction = JointFriction(config.friction, model.effort_limit_nm, model.actuated)
         self._hand = HandModel(config.hand)
+        f, h = self._friction, config.hand
+        self._chain = (np.array(model._fixed, dtype=float), np.array(model._offsets, dtype=float),
+                       np.array(model.T_flange_tool, dtype=float))
+        self._friction_args = (np.array(f._static, dtype=float), np.array(f._kinetic, dtype=float),
+                               float(f.config.stick_velocity_rad_per_s), float(f._viscous),
+                               np.array(f._deadband, dtype=float))
+        self._hand_gains = np.array([h.stiffness_n_per_m, h.damping_n_s_per_m,
+                                     h.rot_stiffness_nm_per_rad, h.rot_damping_nm_s_per_rad])
         self.reset()
+        self._substep_torque(np.zeros(self.dof), np.zeros(self.dof))  # compile before tick 0
 
     @property
     def deadband_nm(self) -> np.ndarray:
@@ -81,8 +91,8 @@ class KraftMasterSim(PybulletArm):
 
     def set_hand_target(self, position, eps, grip: float = 1.0) -> None:
         """Where the operator's hand pulls the tool: ``x_des`` (3,), ``ε_des`` (xyzw), grip."""
-        self._target_pos = as_array("position", position, (3,))
-        self._target_eps = as_unit_quaternion("eps", eps)
+        self._target_pos = np.array(as_array("position", position, (3,)))
+        self._target_eps = np.array(as_unit_quaternion("eps", eps))
         g = float(as_array("grip", grip, ()))
         if not 0.0 <= g <= 1.0:
             raise ValueError(f"grip: must be in [0, 1], got {g}")
@@ -100,7 +110,7 @@ class KraftMasterSim(PybulletArm):
 
     def set_external_wrench(self, wrench) -> None:
         """An extra wrench ``[F; M]`` (base frame, about the tool point) on the tool, held."""
-        self._external = as_array("wrench", wrench, (6,))
+        self._external = np.array(as_array("wrench", wrench, (6,)))
 
     # -- hooks -------------------------------------------------------------------------------
     def _on_reset(self) -> None:
@@ -111,6 +121,25 @@ class KraftMasterSim(PybulletArm):
         self._hand_wrench = np.zeros(6)
 
     def _substep_torque(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Friction (Fig. 3) and the hand (eq. 48) as one compiled call
+        (:func:`teleop_kernels.hand.hand_substep`; :meth:`_substep_torque_numpy` is its
+        reference); the friction's zero-velocity motors are set here."""
+        friction = self._friction
+        if not q.flags.writeable:  # the state read last (frozen): one compiled signature
+            q, qd = q.copy(), qd.copy()
+        out = hand_substep(q, qd, self._tau_cmd, *self._chain, *self._friction_args,
+                           self._grip, self._target_pos, self._target_eps, self._external,
+                           self._hand_gains)
+        n = self.dof
+        if friction.config.enabled:
+            self._set_motors(self._body, self._joints, pybullet.VELOCITY_CONTROL,
+                             targetVelocities=self._zeros, forces=out[n:2 * n].tolist())
+        self._hand_wrench = out[2 * n:]
+        return out[:n]
+
+    def _substep_torque_numpy(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The numpy reference of :meth:`_substep_torque` (pybullet's Jacobian and tool
+        pose); sets the motors and the hand wrench as it does."""
         friction = self._friction
         if friction.config.enabled:
             self._set_motors(

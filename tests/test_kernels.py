@@ -171,3 +171,45 @@ def test_one_compiled_specialization_serves_decoded_read_only_arrays():
                np.frombuffer(np.zeros(7).tobytes()))
     assert len(K.master_tick.signatures) == 1
     assert len(K.slave_tick.signatures) == 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(unit, min_size=6, max_size=6), st.lists(st.floats(-2.0, 2.0), min_size=6,
+                                                        max_size=6),
+       st.lists(st.floats(-8.0, 8.0), min_size=6, max_size=6), vec3, angles,
+       st.sampled_from([0.0, 0.5, 1.0]), st.booleans())
+def test_master_site_substep_matches_the_numpy_reference(fq, fqd, tau_cmd, axis, angle, grip,
+                                                         push):
+    """The compiled friction + hand torque of one physics step against the numpy form with
+    pybullet's Jacobian and tool pose (float32 inside: 1e-5 relative)."""
+    arm = _master_site()
+    q, qd = _q(arm.model, fq), np.asarray(fqd)
+    arm.write(np.asarray(tau_cmd))
+    p, eps = arm.tool_pose()
+    n = np.linalg.norm(axis)
+    rotvec = axis / n * angle if n > 1e-9 else np.zeros(3)
+    target_eps = (Rotation.from_rotvec(rotvec) * Rotation.from_quat(eps)).as_quat()
+    arm.set_hand_target(p + 0.02 * axis, target_eps, 1.0)
+    if grip == 0.0:
+        arm.release_hand()
+    arm.set_external_wrench(np.array([3.0, -2.0, 1.0, 0.1, 0.2, -0.1]) if push else np.zeros(6))
+    for i, v in enumerate(q):  # the state the substep sees
+        arm._client.resetJointState(arm._body, arm._joints[i], float(v), float(qd[i]))
+    compiled = arm._substep_torque(q, qd)
+    hand = arm.hand_wrench
+    reference = arm._substep_torque_numpy(q, qd)
+    scale = max(1.0, float(np.max(np.abs(reference))))
+    np.testing.assert_allclose(compiled, reference, rtol=0.0, atol=1e-5 * scale)
+    np.testing.assert_allclose(hand, arm.hand_wrench, rtol=0.0, atol=1e-5 * max(
+        1.0, float(np.max(np.abs(hand)))))
+
+
+_SITE = []
+
+
+def _master_site():
+    from sim_hw.master_site import KraftMasterSim
+
+    if not _SITE:
+        _SITE.append(KraftMasterSim(CFG.master_site))
+    return _SITE[0]
