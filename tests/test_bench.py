@@ -109,17 +109,16 @@ def test_percentiles_and_loop_figures():
 
 
 def test_cell_cpu_figures_sum_the_services_and_convert_to_us_per_tick():
-    sample = {"wall_s": 2.0, "cores": {
-        "master": {"total": 0.25, "main": 0.2, "app-*": 0.05},
-        "slave-hw": {"total": 0.4, "main": 0.35}}}
-    flat = cpu_figures(sample, rate_hz=1000.0)
-    assert flat["realtime_cell_cpu_cores"] == pytest.approx(0.65)
-    assert flat["master.cpu_us_per_tick"] == pytest.approx(250.0)
-    assert flat["slave-hw.main_cores"] == pytest.approx(0.35)
-    assert flat["master.cpu_us_per_tick"] == pytest.approx(
-        1e6 * flat["master.cores"] / 1000.0)
-    # A run that ended before the window closed has no figure (never a made-up zero).
-    assert math.isnan(cpu_figures({})["realtime_cell_cpu_cores"])
+    finals = {name: {"loop": {"loop_wall_s": 2.0, "loop_cpu_s": 0.5 * (i + 1)}}
+              for i, name in enumerate(("master-hw", "master", "slave", "slave-hw"))}
+    sample = {"wall_s": 2.0, "cores": {"master": {"total": 0.25, "main": 0.2, "app-*": 0.05}}}
+    flat = cpu_figures(sample, finals, rate_hz=1000.0)
+    assert flat["realtime_cell_cpu_cores"] == pytest.approx(0.25 + 0.5 + 0.75 + 1.0)
+    assert flat["master.cpu_us_per_tick"] == pytest.approx(500.0)
+    assert flat["master.sampled_main_cores"] == pytest.approx(0.2)
+    # A service that did not report makes the figure NaN (never a made-up zero).
+    del finals["slave"]["loop"]
+    assert math.isnan(cpu_figures({}, finals)["realtime_cell_cpu_cores"])
 
 
 def test_print_table_lists_every_benchmark(capsys):

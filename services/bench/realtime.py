@@ -8,9 +8,10 @@ period (start to start) p50/p99, p99 |period − 1 ms|, deadline misses (a perio
 
 Targets, per loop and taken over the worst loop: p99 period error ≤ 500 µs, deadline misses
 < 0.5 % of the ticks. ``realtime_cell_cpu_cores`` is the CPU the four service processes (all
-their threads, Zenoh's included) use in steady state, per second of wall time: sampled from
-``/proc`` between 20 % and 90 % of the run (by the slave-hw's telemetry), so start-up and
-shutdown are left out; target ≤ 0.7 core, and its per-service figures in µs of CPU per tick.
+their threads, Zenoh's included) use per second of wall time over their loops (each
+service's CPU from its first tick to its end, start-up left out); target ≤ 0.7 core, with
+the per-service figures in µs of CPU per tick, and a ``/proc`` sample between 20 % and 90 %
+of the run that splits each service into its main thread and Zenoh's threads.
 Nothing here tunes the services; this measures them as configured.
 """
 
@@ -95,21 +96,28 @@ def build_scenario_ticks(cfg) -> int:
     return build.scenario_of(cfg).ticks(1.0 / cfg.run.rate_hz)
 
 
-def cpu_figures(cpu: dict, rate_hz: float = 1000.0) -> dict[str, float | None]:
-    """The cell's steady-state cores and, per service, its cores (main thread and Zenoh's
-    threads apart) and µs of CPU per tick."""
-    cores = cpu.get("cores") or {}
-    if not cores:
-        return {"realtime_cell_cpu_cores": float("nan")}
-    flat: dict[str, float | None] = {
-        "realtime_cell_cpu_cores": round(sum(c.get("total", 0.0) for c in cores.values()), 3),
-        "sample_wall_s": round(cpu.get("wall_s", 0.0), 3),
-    }
-    for name, threads in cores.items():
-        total = threads.get("total", 0.0)
-        flat[f"{name}.cores"] = total
-        flat[f"{name}.main_cores"] = threads.get("main", 0.0)
-        flat[f"{name}.cpu_us_per_tick"] = round(1e6 * total / rate_hz, 1)
+def cpu_figures(cpu: dict, finals: dict | None = None, rate_hz: float = 1000.0
+                ) -> dict[str, float | None]:
+    """The cell's cores: each service's CPU over its own loop (all its threads, first tick
+    to end, ``loop_cpu_s / loop_wall_s`` of its final statistics), summed, and µs of CPU
+    per tick; with the ``/proc`` sample of the steady-state window (main thread and Zenoh's
+    threads apart) where it was taken. NaN when a service did not report."""
+    flat: dict[str, float | None] = {}
+    total = 0.0
+    for name in SERVICES:
+        loop = (finals or {}).get(name, {}).get("loop") or {}
+        wall, used = loop.get("loop_wall_s"), loop.get("loop_cpu_s")
+        cores = used / wall if wall and used is not None else float("nan")
+        total += cores
+        flat[f"{name}.cores"] = round(cores, 3)
+        flat[f"{name}.cpu_us_per_tick"] = round(1e6 * cores / rate_hz, 1)
+    flat = {"realtime_cell_cpu_cores": round(total, 3), **flat}
+    sample = cpu.get("cores") or {}
+    for name, threads in sample.items():
+        flat[f"{name}.sampled_cores"] = threads.get("total", 0.0)
+        flat[f"{name}.sampled_main_cores"] = threads.get("main", 0.0)
+    if sample:
+        flat["sample_wall_s"] = round(cpu.get("wall_s", 0.0), 3)
     return flat
 
 
@@ -163,7 +171,7 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
     flat["worst_deadline_misses_pct"] = _worst(per_loop, "deadline_misses_pct")
     flat["total_cpu_s"] = sum(row["cpu_s"] or 0.0 for row in per_loop.values())
     command = "teleop bench --only realtime"
-    cpu = cpu_figures(res["cpu"])
+    cpu = cpu_figures(res["cpu"], res["finals"])
     note = ("4 processes over Zenoh on loopback, demo scenario, 1 kHz, the realtime set-up "
             "of run.*; worst loop; CPU seconds include each process's start-up")
     if len(per_loop) < len(SERVICES):
@@ -183,6 +191,7 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
                  "compute; target one period + 150 µs"),
         "realtime_cell_cpu_cores": entry(
             cpu, "realtime_cell_cpu_cores", CELL_CPU_TARGET_CORES, "cores", command,
-            note="the four services' CPU (all threads) per wall second, steady state "
-                 f"(ticks {CPU_WINDOW[0]:.0%}-{CPU_WINDOW[1]:.0%} of the run)"),
+            note="the four services' CPU (all threads) per wall second over their loops; "
+                 "sampled_*: /proc between "
+                 f"{CPU_WINDOW[0]:.0%} and {CPU_WINDOW[1]:.0%} of the run"),
     }

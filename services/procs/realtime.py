@@ -111,19 +111,33 @@ def set_affinity(cpus: list[int] | None) -> set[int] | None:
     return wanted
 
 
-#: Nice value of Zenoh's runtime threads in a realtime service (see _favour_zenoh_threads).
+#: Nice value of Zenoh's runtime threads in a realtime service whose loop is not FIFO.
 ZENOH_THREAD_NICE = -10
+#: With a FIFO loop, Zenoh's threads run FIFO this many levels below it.
+ZENOH_BELOW_LOOP = 10
 
 
-def _favour_zenoh_threads() -> None:
-    """Zenoh's threads carry every sample in and out; they stay at normal (not FIFO)
-    priority, because above the loop they preempt it mid-tick and the ticks got ~50 %
-    dearer; but at nice −10, so that a busy normal process beside them (the recorder,
-    ``teleop up``) does not hold a control sample for a scheduler slice."""
+def zenoh_thread_priority(loop_prio: int | None) -> int | None:
+    """FIFO priority of a realtime service's Zenoh threads: below its loop (never above:
+    there they preempt the loop mid-tick, and ticks got ~50 % dearer), None without one."""
+    if loop_prio is None:
+        return None
+    return max(1, loop_prio - ZENOH_BELOW_LOOP)
+
+
+def _favour_zenoh_threads(fifo_priority: int | None) -> None:
+    """Zenoh's threads carry every sample in and out. Beside a FIFO loop they run FIFO just
+    below it, so that nothing outside the realtime set delays a control sample: the
+    kernel's autogroups give every other session as much CPU as this one whatever its nice
+    value, and a niced CPU-bound process elsewhere delayed the cell's poses by ~200 ms with
+    the threads at nice −10 (docs/performance.md). Without a FIFO loop: nice −10."""
     for tid, comm in _threads():
         if comm.startswith(("app-", "rx-", "tx-", "acc-", "net-")):
             try:
-                os.setpriority(os.PRIO_PROCESS, tid, ZENOH_THREAD_NICE)
+                if fifo_priority is not None:
+                    os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(fifo_priority))
+                else:
+                    os.setpriority(os.PRIO_PROCESS, tid, ZENOH_THREAD_NICE)
             except OSError:  # not permitted, or a thread that just ended
                 pass
 
@@ -162,8 +176,9 @@ def enter_realtime(run_config, service: str) -> RealtimeHold:
     hold = RealtimeHold()
     hold.affinity = set_affinity(site_cpus(run_config, service))
     hold.dma_fd = hold_cpu_dma_latency(run_config.cpu_dma_latency_us)
-    hold.priority = try_realtime_priority(loop_priority(run_config, service))
-    _favour_zenoh_threads()
+    prio = loop_priority(run_config, service)
+    hold.priority = try_realtime_priority(prio)
+    _favour_zenoh_threads(zenoh_thread_priority(prio) if hold.priority else None)
     gc.collect()
     gc.freeze()
     log.info("%s: realtime %s", service, hold.describe())

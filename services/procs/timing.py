@@ -56,7 +56,8 @@ class Pacer:
 
 
 class LoopStats:
-    """Period (start to start) and compute time of every tick; summary in µs."""
+    """Period (start to start) and compute time of every tick; summary in µs, with the
+    process's CPU (all its threads) and wall time from the first tick to the summary."""
 
     def __init__(self, deadline_ns: int | None = None) -> None:
         self.deadline_ns = deadline_ns
@@ -66,11 +67,14 @@ class LoopStats:
         self.latencies: list[int] = []
         self._last_start: int | None = None
         self._start = 0
+        self._first: tuple[int, float] | None = None  # (monotonic ns, process CPU s) at tick 0
 
     def begin(self) -> None:
         self._start = time.monotonic_ns()
         if self._last_start is not None:
             self.periods.append(self._start - self._last_start)
+        else:
+            self._first = (self._start, time.process_time())
         self._last_start = self._start
 
     def end(self) -> None:
@@ -97,6 +101,10 @@ class LoopStats:
             error_p99 = float(np.percentile(np.abs(p - self.deadline_ns / 1e3), 99))
         usage = resource.getrusage(resource.RUSAGE_SELF)
         cpu_s = usage.ru_utime + usage.ru_stime
+        loop = {}
+        if self._first is not None:  # the loop alone: all threads, first tick to now
+            wall_s = (time.monotonic_ns() - self._first[0]) / 1e9
+            loop = {"loop_wall_s": wall_s, "loop_cpu_s": time.process_time() - self._first[1]}
         return {
             "period_error_p99_us": error_p99,
             "cpu_s": cpu_s,
@@ -106,6 +114,7 @@ class LoopStats:
             "compute_p50_us": float(np.percentile(c, 50)) if c.size else None,
             "compute_p99_us": float(np.percentile(c, 99)) if c.size else None,
             "deadline_misses": misses,
+            **loop,
             **_latency_summary(self.latencies),
         }
 
