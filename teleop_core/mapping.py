@@ -10,7 +10,8 @@ frame* (the slave's base frame) before the coupling error is formed:
 ``R_align`` the constant rotation from the master's tool frame to the slave's (their tool
 frames differ). Because the master's Jacobian is mapped with the same transform, the master
 feels ``s`` times the coupling force; with ``K_pm = α K_ps`` the operator feels
-``α s F_contact`` at steady state (eq. 31). Clutch and re-indexing build on :meth:`indexed`.
+``α s F_contact`` at steady state (eq. 31). Clutch and re-indexing build on :meth:`indexed`;
+:func:`pose_distance` measures how far a mapped pose moved (whether an outage needs one).
 """
 
 from __future__ import annotations
@@ -24,7 +25,20 @@ from teleop_core import euler_params as ep
 from teleop_core.euler_angles import rpy_to_matrix
 from teleop_core.poses import PoseTwist
 
-__all__ = ["MappingConfig", "WorkspaceMapping"]
+__all__ = ["MappingConfig", "WorkspaceMapping", "pose_distance"]
+
+
+def pose_distance(p_a, eps_a, p_b, eps_b) -> tuple[float, float]:
+    """``(|p_b − p_a|, |δε̂|)``: how far pose b is from pose a (positions in metres, Euler
+    parameters scalar-last ``[ε̂, ε4]``), as a distance and the norm of the vector part of
+    their relative Euler parameters (eq. 15, with the errata's sign
+    convention; ≈ half the rotation angle in radians when small). Frame-independent as long
+    as both poses are in the same frame (both norms are invariant under a rotation of it)."""
+    d = np.asarray(p_b, dtype=float) - np.asarray(p_a, dtype=float)
+    a, b = np.asarray(eps_a, dtype=float), np.asarray(eps_b, dtype=float)
+    va, wa, vb, wb = a[:3], a[3], b[:3], b[3]
+    de = wa * vb - wb * va - np.cross(va, vb)  # eq. (15): δε̂ of b seen from a
+    return float(np.sqrt(d @ d)), float(np.sqrt(de @ de))
 
 
 @dataclass(frozen=True)

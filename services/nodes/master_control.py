@@ -7,6 +7,7 @@ import numpy as np
 from services.nodes.samples import ControllerOutput, PoseSample
 from teleop_core import euler_params as ep
 from teleop_core.control import MasterController
+from teleop_core.mapping import pose_distance
 from teleop_core.messages import SafetyState
 from teleop_core.safety.state_machine import SafetyMachine
 
@@ -17,19 +18,30 @@ _COUPLED = (SafetyState.ENGAGED, SafetyState.FADE, SafetyState.CLUTCH)
 
 
 class MasterControlNode:
-    """``step(tick, q, qd, peer)`` once a tick; ``peer`` is the latest slave sample or None."""
+    """``step(tick, q, qd, peer)`` once a tick; ``peer`` is the latest slave sample or None.
+
+    While not ENGAGED the node tells the machine how far its mapped pose (common frame) has
+    moved since the last ENGAGED tick (``moved_*``, :func:`teleop_core.mapping.pose_distance`),
+    so that a short outage keeps the mapping and a longer one re-indexes it.
+    """
 
     def __init__(self, controller: MasterController, safety: SafetyMachine) -> None:
         self.controller = controller
         self.safety = safety
+        self._own = None  # this side's mapped pose of the last tick
+        self._anchor = None  # ... of the last ENGAGED tick
 
     def step(self, tick: int, q, qd, peer: PoseSample | None, clutch: bool = False
              ) -> ControllerOutput:
         """``clutch``: the operator holds the device's clutch button (CLUTCH state: the
         coupling fades out, the slave holds; at release the mapping is re-indexed)."""
         age = None if peer is None else tick - peer.tick
+        moved = (np.inf, np.inf)
+        if self.safety.state != SafetyState.ENGAGED and self._anchor is not None:
+            moved = pose_distance(self._anchor.position_m, self._anchor.eps,
+                                  self._own.position_m, self._own.eps)
         decision = self.safety.update(age, None if peer is None else peer.state,
-                                      clutch=clutch)
+                                      clutch=clutch, moved_m=moved[0], moved_eps=moved[1])
         if decision.index and peer is not None:
             self._index(q, peer)
         coupled = peer is not None and decision.state in _COUPLED
@@ -38,6 +50,9 @@ class MasterControlNode:
             peer_energy_j=0.0 if peer is None else peer.energy_in_j,
             peer_wrench=None if peer is None else peer.wrench,
         )
+        self._own = ctl.own
+        if decision.state == SafetyState.ENGAGED:
+            self._anchor = ctl.own
         echo = -1 if peer is None else peer.tick
         energy = 0.0 if ctl.passivity is None else ctl.passivity.energy_in_j
         out = PoseSample(tick, ctl.own, _ZERO6, decision.state, echo, energy)

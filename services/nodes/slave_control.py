@@ -21,6 +21,11 @@ class SlaveControlNode:
     of the safety config); during the engagement ramp the hold torque fades out as the
     coupling fades in. In ESTOP only gravity compensation and joint damping act (a real arm
     would also close its brakes).
+
+    The coupling error e = [Δx; δε̂] (eqs. 15, 36b) of the last ENGAGED tick is kept as
+    ``e_hold``; while holding, the machine is told |e − e_hold| (position and δε̂ parts), so
+    that it may re-engage on a master that kept its mapping (in contact e is the push, not
+    zero) as well as on one that re-indexed (e ≈ 0).
     """
 
     def __init__(self, controller: SlaveController, safety: SafetyMachine, dynamics) -> None:
@@ -30,13 +35,20 @@ class SlaveControlNode:
         self._q_hold: np.ndarray | None = None
         self._hold_gains = (np.zeros(controller.model.dof), np.zeros(controller.model.dof))
         self._last_error = (math.inf, math.inf)
+        self._e = None  # the coupling error of the last tick
+        self._e_hold = None  # ... of the last ENGAGED tick
 
     def step(self, tick: int, q, qd, wrench, peer: PoseSample | None) -> ControllerOutput:
         q = np.asarray(q, dtype=float)
         qd = np.asarray(qd, dtype=float)
         age = None if peer is None else tick - peer.tick
         state = None if peer is None else peer.state
-        decision = self.safety.update(age, state, *self._last_error)
+        held = (math.inf, math.inf)
+        if self._e_hold is not None and self.safety.state != SafetyState.ENGAGED:
+            d = self._e - self._e_hold
+            held = (float(np.sqrt(d[:3] @ d[:3])), float(np.sqrt(d[3:] @ d[3:])))
+        decision = self.safety.update(age, state, *self._last_error,
+                                      held_error_m=held[0], held_error_eps=held[1])
         g = decision.gain_scale
         if decision.state != SafetyState.ENGAGED and self._q_hold is None:
             self._capture_hold(q)
@@ -48,8 +60,10 @@ class SlaveControlNode:
             0.0 if peer is None else peer.energy_in_j,
         )
         if ctl.error is not None:
-            e = ctl.error.e
+            e = self._e = ctl.error.e
             self._last_error = (float(np.sqrt(e[:3] @ e[:3])), float(np.sqrt(e[3:] @ e[3:])))
+            if decision.state == SafetyState.ENGAGED:
+                self._e_hold = e
         echo = -1 if peer is None else peer.tick
         energy = 0.0 if ctl.passivity is None else ctl.passivity.energy_in_j
         out = PoseSample(

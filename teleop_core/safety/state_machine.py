@@ -2,22 +2,38 @@
 
 Ticks are the only clock, so the machine is deterministic in lockstep and identical in the
 one-process reference and in the networked services. The application watchdog decides
-staleness from the peer pose's age in ticks (never Zenoh's 10 s lease).
+staleness from the peer pose's age in ticks (never Zenoh's 10 s lease): *fresh* is an age
+≤ ``stale_ticks``; *recovered* is fresh for ``recover_ticks`` consecutive ticks (hysteresis:
+a burst of late poses costs one HOLD and one FADE, never an ENGAGED ⇄ FADE cascade).
 
 Master::
 
     INIT ─fresh slave pose─▶ ALIGNING ─(auto_engage or engage request)─▶ ENGAGED (ramp up)
     ENGAGED ─slave stale, or slave left ENGAGED─▶ FADE (gain → 0 over fade_ticks)
-    FADE ─slave fresh again─▶ ALIGNING       (re-index the mapping onto the slave, then engage)
+    FADE ─recovered, mapping kept─▶ ENGAGED   (resume: the gain goes on from where it is)
+    FADE ─recovered, otherwise─▶ ALIGNING     (re-index the mapping onto the slave, then engage)
     ENGAGED ─clutch pressed─▶ CLUTCH (gain → 0 over fade_ticks; the slave holds)
     CLUTCH ─clutch released─▶ ALIGNING       (re-index: the slave never jumps)
     CLUTCH ─slave stale─▶ FADE
 
+The mapping is *kept* when the FADE came from an ENGAGED the slave had confirmed and the
+master moved at most ``reindex_tolerance_m``/``_eps`` since it left ENGAGED (``moved_*``,
+measured by the node). Then the coupling comes back on the old mapping from the gain it had
+faded to, at 1/``ramp_ticks`` per tick — already while the slave's poses are fresh again
+and the machine waits for ``recover_ticks`` — so that a short outage in contact restores
+the push without the operator pushing further. Otherwise the master re-indexes and ramps
+from 0, as after a clutch.
+
 Slave::
 
-    INIT ─fresh master pose in ENGAGED, |e| within tolerance─▶ ENGAGED (ramp up)
+    INIT ─fresh master pose in ENGAGED, aligned─▶ ENGAGED (ramp up)
     ENGAGED ─master stale or master not ENGAGED─▶ HOLD (hold position with joint damping)
-    HOLD ─fresh master pose in ENGAGED, |e| within tolerance─▶ ENGAGED (ramp up)
+    HOLD ─recovered, master pose in ENGAGED, aligned─▶ ENGAGED (ramp up)
+
+*Aligned*: the coupling error e = [Δx; δε̂] (eqs. 15, 36b) is within ``engage_tolerance_m``/
+``_eps`` of zero (a master that re-indexed onto this slave) or of the error the slave had
+when it entered HOLD (``held_error_*``, measured by the node: a master that kept its mapping
+and did not move; in contact e is the push, ~8 mm at 16 N, not zero).
 
 ESTOP is entered from any state on request and latched until :meth:`clear_estop`.
 The master re-indexes its workspace mapping onto the slave's pose whenever it leaves
@@ -26,35 +42,13 @@ ALIGNING (the ``index`` flag), so that the slave never jumps at (re-)engagement.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, PositiveInt
-
 from teleop_core.messages.safety_state import SafetyState
+from teleop_core.safety.config import SafetyConfig
 
 __all__ = ["SafetyConfig", "SafetyDecision", "SafetyMachine"]
-
-
-class SafetyConfig(BaseModel):
-    """Watchdog and ramp timings in ticks (1 tick = 1 ms at the default 1 kHz).
-
-    The slave's hold is a joint impedance of bandwidth ω and damping ratio ζ scaled by the
-    diagonal of its inertia matrix at the hold configuration (``K_i = ω² M_ii``,
-    ``D_i = 2ζω M_ii``), so that the light wrist joints are as well damped as the heavy
-    shoulder and no gain exceeds what an explicit 1 kHz loop can stabilise.
-    """
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    stale_ticks: PositiveInt = 20
-    fade_ticks: PositiveInt = 50
-    ramp_ticks: PositiveInt = 200
-    confirm_ticks: PositiveInt = 500
-    auto_engage: bool = True
-    engage_tolerance_m: PositiveFloat = 0.005
-    engage_tolerance_eps: PositiveFloat = 0.02
-    hold_bandwidth_rad_per_s: PositiveFloat = 20.0
-    hold_damping_ratio: float = Field(default=0.8, ge=0.0)
 
 
 @dataclass(frozen=True)
@@ -78,9 +72,12 @@ class SafetyMachine:
         self.config = config or SafetyConfig()
         self.state = SafetyState.INIT
         self._scale = 0.0
-        self._fade_from = 0.0
+        self._ramp_from = 0.0
         self._since = 0
-        self._confirmed = False
+        self._fresh_run = 0
+        self._confirmed, self._resumed = False, False
+        self._kept = False  # master: in FADE from a confirmed ENGAGED (the mapping is valid)
+        self._seg_gain, self._seg_up, self._seg_n = 0.0, False, 0  # FADE: the gain's segment
         self._estop = False
 
     def request_estop(self) -> None:
@@ -97,34 +94,59 @@ class SafetyMachine:
         error_eps: float = 0.0,
         engage_request: bool = False,
         clutch: bool = False,
+        moved_m: float = math.inf,
+        moved_eps: float = math.inf,
+        held_error_m: float = math.inf,
+        held_error_eps: float = math.inf,
     ) -> SafetyDecision:
-        """One tick. ``clutch`` (master only): the operator holds the clutch button."""
+        """One tick. ``clutch`` (master only): the operator holds the clutch button.
+        ``moved_*`` (master): how far its mapped pose moved since it left ENGAGED (unknown:
+        re-index). ``held_error_*`` (slave): |e − e at HOLD entry| (unknown: only |e|)."""
         fresh = peer_age_ticks is not None and peer_age_ticks <= self.config.stale_ticks
+        self._fresh_run = min(self._fresh_run + 1, self.config.recover_ticks) if fresh else 0
+        recovered = self._fresh_run >= self.config.recover_ticks
+        cfg = self.config
+        still = moved_m <= cfg.reindex_tolerance_m and moved_eps <= cfg.reindex_tolerance_eps
         previous = self.state
         index = False
         if self._estop:
             self._go(SafetyState.ESTOP)
         elif self.side == "master":
-            index = self._master(fresh, peer_state, engage_request, clutch)
+            index = self._master(fresh, recovered, peer_state, engage_request, clutch, still)
         else:
-            self._slave(fresh, peer_state, error_m, error_eps)
+            self._slave(fresh, recovered, peer_state, (error_m, error_eps),
+                        (held_error_m, held_error_eps))
         self._since += 1
-        self._scale = self._gain()
+        self._scale = self._gain(fresh and still and self._kept)
         moved = None if self.state == previous else f"{previous.name}->{self.state.name}"
         return SafetyDecision(self.state, self._scale, index, moved)
 
     def _go(self, state: SafetyState) -> None:
         if state != self.state:
             if state in (SafetyState.FADE, SafetyState.CLUTCH):
-                self._fade_from = self._scale
+                # The slave last engaged on this mapping (or we resumed on one it had).
+                self._kept = self.state == SafetyState.ENGAGED and (self._confirmed
+                                                                    or self._resumed)
+                self._seg_gain, self._seg_up, self._seg_n = self._scale, False, 0
             self.state, self._since = state, 0
 
-    def _master(self, fresh: bool, peer_state, engage_request: bool, clutch: bool) -> bool:
-        s = self.state
-        if s in (SafetyState.INIT, SafetyState.FADE, SafetyState.ESTOP) and fresh:
+    def _engage(self, ramp_from: float, resumed: bool = False) -> None:
+        self._go(SafetyState.ENGAGED)
+        self._ramp_from, self._resumed = ramp_from, resumed
+        self._confirmed = False
+
+    def _master(self, fresh: bool, recovered: bool, peer_state, engage_request: bool,
+                clutch: bool, still: bool) -> bool:
+        s, cfg = self.state, self.config
+        may_engage = not clutch and (cfg.auto_engage or engage_request)
+        if s in (SafetyState.INIT, SafetyState.ESTOP) and fresh:
             self._go(SafetyState.ALIGNING)
-            return False
-        if s == SafetyState.CLUTCH:
+        elif s == SafetyState.FADE and recovered:
+            if self._kept and still and may_engage:
+                self._engage(self._scale, resumed=True)  # the old mapping, the gain goes on
+            elif self._scale == 0.0:
+                self._go(SafetyState.ALIGNING)
+        elif s == SafetyState.CLUTCH:
             if not fresh:
                 self._go(SafetyState.FADE)
             elif not clutch:
@@ -132,36 +154,56 @@ class SafetyMachine:
         elif s == SafetyState.ALIGNING:
             if not fresh:
                 self._go(SafetyState.FADE)
-            elif not clutch and (self.config.auto_engage or engage_request):
-                self._go(SafetyState.ENGAGED)
-                self._confirmed = False
+            elif may_engage:
+                self._engage(0.0)
                 return True
         elif s == SafetyState.ENGAGED:
             if peer_state == SafetyState.ENGAGED:
                 self._confirmed = True
             dropped = self._confirmed and peer_state != SafetyState.ENGAGED
-            unconfirmed = not self._confirmed and self._since > self.config.confirm_ticks
+            unconfirmed = not self._confirmed and self._since > cfg.confirm_ticks
             if not fresh or dropped or unconfirmed:
                 self._go(SafetyState.FADE)
+                self._kept = self._kept and not unconfirmed  # a slave that never came back
             elif clutch:
                 self._go(SafetyState.CLUTCH)
         return False
 
-    def _slave(self, fresh: bool, peer_state, error_m: float, error_eps: float) -> None:
+    def _slave(self, fresh: bool, recovered: bool, peer_state, error, held_error) -> None:
         engaged_peer = fresh and peer_state == SafetyState.ENGAGED
         if self.state == SafetyState.ENGAGED:
             if not engaged_peer:
                 self._go(SafetyState.HOLD)
-        elif engaged_peer:
-            cfg = self.config
-            if error_m <= cfg.engage_tolerance_m and error_eps <= cfg.engage_tolerance_eps:
-                self._go(SafetyState.ENGAGED)
+        elif engaged_peer and (recovered or self.state == SafetyState.INIT):
+            if self._within(*error) or self._within(*held_error):
+                self._engage(0.0)
         elif self.state == SafetyState.ESTOP:
             self._go(SafetyState.HOLD)
 
-    def _gain(self) -> float:
+    def _within(self, m: float, eps: float) -> bool:
+        cfg = self.config
+        return m <= cfg.engage_tolerance_m and eps <= cfg.engage_tolerance_eps
+
+    def _gain(self, resuming: bool) -> float:
+        """The coupling's gain scale this tick, continuous across every transition.
+
+        ENGAGED: ``min(1, g0 + n/ramp_ticks)`` n ticks after engaging, g0 = 0 after an index,
+        the gain of the last FADE tick after a resume. FADE/CLUTCH: piecewise, each piece
+        starting from the gain g0 it takes over: down ``g0 (1 − (n/fade_ticks)²)``, a fade that
+        starts slowly and keeps most of the force through a short outage (84 % after 40
+        ticks at the default 100, where the linear fade over 50 kept 20 % and let a pushing
+        operator's handle lurch 1.5 mm), and in FADE back up ``min(1, g0 + n/ramp_ticks)`` on ticks
+        with a fresh slave pose while the mapping is kept (``resuming``)."""
+        cfg = self.config
         if self.state == SafetyState.ENGAGED:
-            return min(1.0, self._since / self.config.ramp_ticks)
-        if self.state in (SafetyState.FADE, SafetyState.CLUTCH):
-            return max(0.0, self._fade_from * (1.0 - self._since / self.config.fade_ticks))
-        return 0.0
+            return min(1.0, self._ramp_from + self._since / cfg.ramp_ticks)
+        if self.state not in (SafetyState.FADE, SafetyState.CLUTCH):
+            return 0.0
+        up = resuming and self.state == SafetyState.FADE
+        if up != self._seg_up:
+            self._seg_gain, self._seg_up, self._seg_n = self._scale, up, 0
+        self._seg_n += 1
+        if up:
+            return min(1.0, self._seg_gain + self._seg_n / cfg.ramp_ticks)
+        u = self._seg_n / cfg.fade_ticks
+        return max(0.0, self._seg_gain * (1.0 - u * u))
