@@ -7,8 +7,8 @@ import math
 import re
 
 import pytest
-
 from config_samples import FULL, with_value
+
 from services.config import ConfigError, load_config
 
 
@@ -135,7 +135,8 @@ def test_the_full_config_has_every_kind_of_impairment():
 
     from services.faults import Impairment
 
-    kinds = {m.model_fields["kind"].default for m in typing.get_args(typing.get_args(Impairment)[0])}
+    union = typing.get_args(Impairment)[0]
+    kinds = {m.model_fields["kind"].default for m in typing.get_args(union)}
     assert kinds == {e["kind"] for e in FULL["impairments"]}
 
 
