@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import logging
 import os
-import signal
 import sys
 import threading
 from collections.abc import Callable, Sequence
@@ -83,11 +82,13 @@ def router_zenoh_config(
     return with_updates(secure, connect=out.connect, cell=out.cell)
 
 
-def _install_signals(stop: threading.Event) -> None:
-    if threading.current_thread() is not threading.main_thread():
-        return  # signal handlers can only be set from the main thread (tests: pass stop)
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+def _install_signals(stop: threading.Event, name: str):
+    """SIGINT/SIGTERM set ``stop`` without a lock in the handler; a second one while
+    stopping is ignored and the process exits within the grace (services.stopping). Signal
+    handlers can only be set from the main thread (tests: pass ``stop``)."""
+    from services.stopping import install
+
+    return install(stop, name=f"router {name}")
 
 
 def main(
@@ -109,7 +110,15 @@ def main(
     """
     name = name or os.environ.get(NAME_ENV) or "router"
     stop = stop if stop is not None else threading.Event()
-    _install_signals(stop)
+    handle = _install_signals(stop, name)
+    try:
+        return _serve(config, name, listen, certs_dir, acl, cells, stop, on_ready)
+    finally:
+        if handle is not None:
+            handle.uninstall()
+
+
+def _serve(config, name, listen, certs_dir, acl, cells, stop, on_ready) -> int:
     zconf = router_zenoh_config(config, listen=listen, certs_dir=certs_dir, acl=acl,
                                 cells=cells)
     transport = Transport(zconf)

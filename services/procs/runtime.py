@@ -182,8 +182,12 @@ class ServiceRuntime:
                                              phase=SERVICES.index(name) / len(SERVICES))
 
     def install_signal_handlers(self) -> None:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, lambda *_: self.stop.set())
+        # SIGINT/SIGTERM set self.stop without taking a lock in the handler (a second signal
+        # while stopping deadlocked on the event's lock); further ones are ignored, and the
+        # process exits at most services.stopping.STOP_GRACE_S after the first.
+        from services.stopping import install
+
+        install(self.stop, name=self.name, signals=(signal.SIGINT, signal.SIGTERM))
 
     def publisher(self, side: str, stream: str) -> StreamPublisher:
         return StreamPublisher(self.transport.publisher(self.transport.key(side, stream)),
