@@ -73,7 +73,9 @@ def test_the_slave_holds_while_the_master_is_clutched_and_needs_alignment_to_eng
     assert s.update(0, S.ENGAGED).state == S.ENGAGED, "at start-up: no hysteresis"
     assert s.update(0, S.CLUTCH).state == S.HOLD
     assert s.update(0, S.ENGAGED, error_m=0.02).state == S.HOLD, "misaligned: no engagement"
-    assert s.update(0, S.ENGAGED, error_m=0.0).state == S.ENGAGED
+    states = [s.update(0, S.ENGAGED, error_m=0.0).state for _ in range(CFG.recover_ticks - 1)]
+    assert states == [S.HOLD] * (CFG.recover_ticks - 2) + [S.ENGAGED], \
+        "aligned, after recover_ticks fresh ticks counted from the HOLD"
 
 
 def test_watchdog_fade_and_ramp_timings():
@@ -131,11 +133,13 @@ def test_an_engagement_the_slave_never_confirmed_is_not_resumed():
 
 
 def test_gain_is_continuous_through_fade_resume_and_reindex():
-    """No jump in gain_scale: each tick moves it by at most one fade or ramp step."""
-    step = 2.0 / CFG.fade_ticks + 1.0 / CFG.ramp_ticks
+    """No jump in gain_scale: each tick moves it by at most one step of the fade (at most
+    2/fade_ticks), of the release (1/recover_ticks) or of the ramp (1/ramp_ticks)."""
+    cfg = CFG.model_copy(update={"recover_ticks": 10})
+    step = max(2.0 / cfg.fade_ticks, 1.0 / cfg.recover_ticks, 1.0 / cfg.ramp_ticks)
     for moved in (STILL, {"moved_m": 2 * TOL, "moved_eps": 0.0}):
-        m = master_engaged()
-        gains = [1.0, *fade(m, **moved)]
+        m = master_engaged(cfg)
+        gains = [1.0, *fade(m, 8, **moved)]
         resumed_at = None
         for k in range(80):
             d = m.update(0, S.HOLD if k < 10 else S.ENGAGED, **moved)
@@ -144,10 +148,11 @@ def test_gain_is_continuous_through_fade_resume_and_reindex():
                 resumed_at = len(gains) - 1
         assert resumed_at is not None and m.state == S.ENGAGED
         assert max(abs(b - a) for a, b in itertools.pairwise(gains)) <= step + 1e-12
-        assert gains[-1] == 1.0
+        assert gains[-1] == 1.0 and step < 0.25, "the old FADE->ALIGNING dropped ~0.8 at once"
         if moved is STILL:  # the kept mapping: the gain goes on from where it was
+            assert gains[resumed_at - 1] < 1.0, "the gain climbs back while the machine waits"
             assert gains[resumed_at] == pytest.approx(gains[resumed_at - 1] + 1 / CFG.ramp_ticks)
-            assert min(gains) > 0.8, "four stale ticks cost little: the fade starts slowly"
+            assert gains[4] >= 0.84, "four stale ticks cost little: the fade starts slowly"
         else:  # re-indexed only once the coupling is off
             assert gains[resumed_at - 1] == 0.0
 

@@ -76,8 +76,8 @@ class SafetyMachine:
         self._since = 0
         self._fresh_run = 0
         self._confirmed, self._resumed = False, False
-        self._kept = False  # master: in FADE from a confirmed ENGAGED (the mapping is valid)
-        self._seg_gain, self._seg_up, self._seg_n = 0.0, False, 0  # FADE: the gain's segment
+        self._kept = False  # master: this FADE may resume on the mapping the slave engaged on
+        self._seg_gain, self._seg_kind, self._seg_n = 0.0, None, 0  # FADE: the gain's piece
         self._estop = False
 
     def request_estop(self) -> None:
@@ -106,18 +106,20 @@ class SafetyMachine:
         self._fresh_run = min(self._fresh_run + 1, self.config.recover_ticks) if fresh else 0
         recovered = self._fresh_run >= self.config.recover_ticks
         cfg = self.config
-        still = moved_m <= cfg.reindex_tolerance_m and moved_eps <= cfg.reindex_tolerance_eps
+        if self.state == SafetyState.FADE and not (moved_m <= cfg.reindex_tolerance_m
+                                                   and moved_eps <= cfg.reindex_tolerance_eps):
+            self._kept = False  # moved beyond the tolerance: this FADE ends in a re-index
         previous = self.state
         index = False
         if self._estop:
             self._go(SafetyState.ESTOP)
         elif self.side == "master":
-            index = self._master(fresh, recovered, peer_state, engage_request, clutch, still)
+            index = self._master(fresh, recovered, peer_state, engage_request, clutch)
         else:
             self._slave(fresh, recovered, peer_state, (error_m, error_eps),
                         (held_error_m, held_error_eps))
         self._since += 1
-        self._scale = self._gain(fresh and still and self._kept)
+        self._scale = self._gain(fresh)
         moved = None if self.state == previous else f"{previous.name}->{self.state.name}"
         return SafetyDecision(self.state, self._scale, index, moved)
 
@@ -127,7 +129,9 @@ class SafetyMachine:
                 # The slave last engaged on this mapping (or we resumed on one it had).
                 self._kept = self.state == SafetyState.ENGAGED and (self._confirmed
                                                                     or self._resumed)
-                self._seg_gain, self._seg_up, self._seg_n = self._scale, False, 0
+                self._seg_kind = None  # a new piece from the gain it has
+            if state in (SafetyState.FADE, SafetyState.HOLD):
+                self._fresh_run = 0  # recovery counts from here: the outage shows first
             self.state, self._since = state, 0
 
     def _engage(self, ramp_from: float, resumed: bool = False) -> None:
@@ -136,13 +140,13 @@ class SafetyMachine:
         self._confirmed = False
 
     def _master(self, fresh: bool, recovered: bool, peer_state, engage_request: bool,
-                clutch: bool, still: bool) -> bool:
+                clutch: bool) -> bool:
         s, cfg = self.state, self.config
         may_engage = not clutch and (cfg.auto_engage or engage_request)
         if s in (SafetyState.INIT, SafetyState.ESTOP) and fresh:
             self._go(SafetyState.ALIGNING)
         elif s == SafetyState.FADE and recovered:
-            if self._kept and still and may_engage:
+            if self._kept and may_engage:
                 self._engage(self._scale, resumed=True)  # the old mapping, the gain goes on
             elif self._scale == 0.0:
                 self._go(SafetyState.ALIGNING)
@@ -184,26 +188,36 @@ class SafetyMachine:
         cfg = self.config
         return m <= cfg.engage_tolerance_m and eps <= cfg.engage_tolerance_eps
 
-    def _gain(self, resuming: bool) -> float:
+    def _gain(self, fresh: bool) -> float:
         """The coupling's gain scale this tick, continuous across every transition.
 
         ENGAGED: ``min(1, g0 + n/ramp_ticks)`` n ticks after engaging, g0 = 0 after an index,
-        the gain of the last FADE tick after a resume. FADE/CLUTCH: piecewise, each piece
-        starting from the gain g0 it takes over: down ``g0 (1 − (n/fade_ticks)²)``, a fade that
-        starts slowly and keeps most of the force through a short outage (84 % after 40
-        ticks at the default 100, where the linear fade over 50 kept 20 % and let a pushing
-        operator's handle lurch 1.5 mm), and in FADE back up ``min(1, g0 + n/ramp_ticks)`` on ticks
-        with a fresh slave pose while the mapping is kept (``resuming``)."""
+        the gain of the last FADE tick after a resume. FADE and CLUTCH are piecewise, each
+        piece starting from the gain g0 it takes over, n ticks into it:
+
+        * while the mapping may be kept, down ``g0 (1 − (n/fade_ticks)²)``: a fade that
+          starts slowly and keeps most of the force through a short outage (84 % after 40
+          ticks at the default 100, where the linear fade over 50 kept 20 % and let a
+          pushing operator's handle lurch 1.5 mm), and in FADE back up ``min(1, g0 +
+          n/ramp_ticks)`` on ticks with a fresh slave pose;
+        * once it cannot (the master moved beyond the tolerance, the slave never confirmed,
+          a clutch), out ``g0 (1 − n/recover_ticks)``: the coupling is off by the time the
+          link has recovered, and the re-index, which waits for a zero gain, is not delayed.
+        """
         cfg = self.config
         if self.state == SafetyState.ENGAGED:
             return min(1.0, self._ramp_from + self._since / cfg.ramp_ticks)
         if self.state not in (SafetyState.FADE, SafetyState.CLUTCH):
             return 0.0
-        up = resuming and self.state == SafetyState.FADE
-        if up != self._seg_up:
-            self._seg_gain, self._seg_up, self._seg_n = self._scale, up, 0
+        kind = "out"
+        if self._kept:
+            kind = "up" if fresh and self.state == SafetyState.FADE else "down"
+        if kind != self._seg_kind:
+            self._seg_gain, self._seg_kind, self._seg_n = self._scale, kind, 0
         self._seg_n += 1
-        if up:
+        if kind == "up":
             return min(1.0, self._seg_gain + self._seg_n / cfg.ramp_ticks)
-        u = self._seg_n / cfg.fade_ticks
-        return max(0.0, self._seg_gain * (1.0 - u * u))
+        if kind == "down":
+            u = self._seg_n / cfg.fade_ticks
+            return max(0.0, self._seg_gain * (1.0 - u * u))
+        return max(0.0, self._seg_gain * (1.0 - self._seg_n / cfg.recover_ticks))
