@@ -22,10 +22,15 @@ TOL = CFG.reindex_tolerance_m
 STILL = {"moved_m": 0.0, "moved_eps": 0.0}  # the master's pose did not move
 
 
+def start(side: str, cfg: SafetyConfig = CFG, peer=S.INIT) -> list:
+    """A machine and its first decisions until recover_ticks + 1 fresh ticks."""
+    machine = SafetyMachine(side, cfg)
+    return machine, [machine.update(0, peer) for _ in range(cfg.recover_ticks + 1)]
+
+
 def master_engaged(cfg: SafetyConfig = CFG) -> SafetyMachine:
-    m = SafetyMachine("master", cfg)
-    m.update(0, S.INIT)
-    d = m.update(0, S.INIT)
+    m, decisions = start("master", cfg)
+    d = decisions[-1]
     assert d.state == S.ENGAGED and d.index
     for _ in range(30):
         m.update(0, S.ENGAGED)
@@ -54,6 +59,15 @@ def test_clutch_fades_out_then_reindexes_at_release():
     assert d.gain_scale < 0.1, "and ramp up from zero"
 
 
+def test_the_first_engagement_waits_for_recover_ticks_fresh_poses_on_both_sides():
+    m, decisions = start("master")
+    changes = [(k, d.transition) for k, d in enumerate(decisions) if d.transition]
+    assert changes == [(CFG.recover_ticks - 1, "INIT->ALIGNING"),
+                       (CFG.recover_ticks, "ALIGNING->ENGAGED")]
+    s, decisions = start("slave", peer=S.ENGAGED)
+    assert [d.state for d in decisions][CFG.recover_ticks - 2:] == [S.INIT, S.ENGAGED, S.ENGAGED]
+
+
 def test_no_engagement_while_the_clutch_is_held():
     m = SafetyMachine("master", CFG)
     for _ in range(5):
@@ -69,8 +83,7 @@ def test_a_stale_slave_during_the_clutch_fades():
 
 
 def test_the_slave_holds_while_the_master_is_clutched_and_needs_alignment_to_engage():
-    s = SafetyMachine("slave", CFG)
-    assert s.update(0, S.ENGAGED).state == S.ENGAGED, "at start-up: no hysteresis"
+    s, _ = start("slave", peer=S.ENGAGED)
     assert s.update(0, S.CLUTCH).state == S.HOLD
     assert s.update(0, S.ENGAGED, error_m=0.02).state == S.HOLD, "misaligned: no engagement"
     states = [s.update(0, S.ENGAGED, error_m=0.0).state for _ in range(CFG.recover_ticks - 1)]
@@ -97,8 +110,7 @@ def test_recovery_waits_for_consecutive_fresh_ticks():
         states = [m.update(a, S.HOLD, **STILL).state for a in ages]
         assert states == [S.FADE] * len(ages), "the master stays in FADE"
     assert [m.update(0, S.HOLD, **STILL).state for _ in range(3)] == [S.FADE, S.FADE, S.ENGAGED]
-    s = SafetyMachine("slave", CFG)
-    s.update(0, S.ENGAGED)
+    s, _ = start("slave", peer=S.ENGAGED)
     assert s.update(stale, S.ENGAGED).state == S.HOLD
     seen = [s.update(a, S.ENGAGED).state for a in (0, 0, stale, 0, 0, 0)]
     assert seen == [S.HOLD] * 5 + [S.ENGAGED], "the slave, likewise"
@@ -124,9 +136,7 @@ def test_the_mapping_is_kept_within_the_tolerance_and_reindexed_beyond(moved, ke
 
 
 def test_an_engagement_the_slave_never_confirmed_is_not_resumed():
-    m = SafetyMachine("master", CFG)
-    m.update(0, S.INIT)
-    m.update(0, S.INIT)  # ENGAGED, but the slave stays in HOLD
+    m, _ = start("master")  # ENGAGED, but the slave stays in INIT
     fade(m, **STILL)
     changes = [m.update(0, S.HOLD, **STILL).transition for _ in range(CFG.fade_ticks + 5)]
     assert [c for c in changes if c] == ["FADE->ALIGNING", "ALIGNING->ENGAGED"]
@@ -159,8 +169,7 @@ def test_gain_is_continuous_through_fade_resume_and_reindex():
 
 def test_the_slave_reengages_within_tolerance_of_the_error_it_held():
     tol = CFG.engage_tolerance_m
-    s = SafetyMachine("slave", CFG)
-    s.update(0, S.ENGAGED)
+    s, _ = start("slave", peer=S.ENGAGED)
     assert s.update(CFG.stale_ticks + 1, S.ENGAGED).state == S.HOLD
     pushing = {"error_m": 0.008, "error_eps": 0.0}  # in contact: e is the push, not zero
     far = [s.update(0, S.ENGAGED, **pushing, held_error_m=2 * tol, held_error_eps=0.0).state

@@ -3,12 +3,15 @@
 Ticks are the only clock, so the machine is deterministic in lockstep and identical in the
 one-process reference and in the networked services. The application watchdog decides
 staleness from the peer pose's age in ticks (never Zenoh's 10 s lease): *fresh* is an age
-≤ ``stale_ticks``; *recovered* is fresh for ``recover_ticks`` consecutive ticks (hysteresis:
-a burst of late poses costs one HOLD and one FADE, never an ENGAGED ⇄ FADE cascade).
+≤ ``stale_ticks``; *recovered* is fresh for ``recover_ticks`` consecutive ticks, counted from
+the start or from the last FADE or HOLD (hysteresis: a burst of late poses costs one HOLD
+and one FADE, never an ENGAGED ⇄ FADE cascade). Every engagement waits for it, the first
+one too, so that both sides count the same ticks: a master that (re-)indexes then finds the
+slave ready to engage within a tick or two, before the operator has moved it on.
 
 Master::
 
-    INIT ─fresh slave pose─▶ ALIGNING ─(auto_engage or engage request)─▶ ENGAGED (ramp up)
+    INIT ─recovered─▶ ALIGNING ─(auto_engage or engage request)─▶ ENGAGED (ramp up)
     ENGAGED ─slave stale, or slave left ENGAGED─▶ FADE (gain → 0 over fade_ticks)
     FADE ─recovered, mapping kept─▶ ENGAGED   (resume: the gain goes on from where it is)
     FADE ─recovered, otherwise─▶ ALIGNING     (re-index the mapping onto the slave, then engage)
@@ -26,7 +29,7 @@ from 0, as after a clutch.
 
 Slave::
 
-    INIT ─fresh master pose in ENGAGED, aligned─▶ ENGAGED (ramp up)
+    INIT ─recovered, master pose in ENGAGED, aligned─▶ ENGAGED (ramp up)
     ENGAGED ─master stale or master not ENGAGED─▶ HOLD (hold position with joint damping)
     HOLD ─recovered, master pose in ENGAGED, aligned─▶ ENGAGED (ramp up)
 
@@ -143,7 +146,7 @@ class SafetyMachine:
                 clutch: bool) -> bool:
         s, cfg = self.state, self.config
         may_engage = not clutch and (cfg.auto_engage or engage_request)
-        if s in (SafetyState.INIT, SafetyState.ESTOP) and fresh:
+        if s in (SafetyState.INIT, SafetyState.ESTOP) and recovered:
             self._go(SafetyState.ALIGNING)
         elif s == SafetyState.FADE and recovered:
             if self._kept and may_engage:
@@ -178,7 +181,7 @@ class SafetyMachine:
         if self.state == SafetyState.ENGAGED:
             if not engaged_peer:
                 self._go(SafetyState.HOLD)
-        elif engaged_peer and (recovered or self.state == SafetyState.INIT):
+        elif engaged_peer and recovered:
             if self._within(*error) or self._within(*held_error):
                 self._engage(0.0)
         elif self.state == SafetyState.ESTOP:
