@@ -10,7 +10,8 @@ and the telemetry collectors. Addresses are 10.213.x.y inside the namespaces onl
   telemetry, which keeps arriving from each site), and both re-engage, without a jump, when
   it comes back — the same processes throughout.
 
-Skipped when namespaces cannot be made here (not root, no iproute2).
+Skipped, with the reason, when namespaces cannot be made here (not root, no iproute2); under
+CI (``CI`` set) that fails instead (tests/conftest.py, ``requires_system``).
 """
 
 from __future__ import annotations
@@ -31,12 +32,11 @@ from services.local import run_reference
 from services.summary import build_summary
 from teleop_core.messages import SafetyState
 
-pytestmark = pytest.mark.timeout(180)
-
 _REASON = netns_unavailable()
-if _REASON:  # never silently: CI (root, iproute2 from .ci/run) can make namespaces
-    pytest.fail(f"network namespaces are needed for the multi-host tests: {_REASON}",
-                pytrace=False)
+# never silently under CI (root, iproute2 from .ci/run): there it fails (tests/conftest.py)
+pytestmark = [pytest.mark.timeout(180), pytest.mark.requires_system(
+    None if _REASON is None else f"network namespaces are needed for the multi-host "
+                                 f"tests: {_REASON}")]
 
 
 def config(**overrides):

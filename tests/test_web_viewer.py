@@ -5,8 +5,9 @@ Checked: the wasm viewer starts without panicking; the viewer's own store, saved
 from inside the page (``WebHandle.save_recording``), is the served recording (ids, both arms,
 every tick of the per-tick streams); the screenshot is a rendered dashboard (many colours,
 not a blank or loading page), the master arm is drawn in its colour in the master's 3D view
-and the slave's orange links in the slave's. Skipped where chromium is not installed; under
-CI (``CI`` set) a missing chromium fails instead, since ``.ci/run`` installs it.
+and the slave's orange links in the slave's. Skipped, with the reason, where chromium is not
+installed; under CI (``CI`` set) a missing chromium fails instead, since ``.ci/run`` installs
+it (tests/conftest.py, ``requires_system``).
 """
 
 from __future__ import annotations
@@ -26,15 +27,13 @@ from services.config import load_config
 from services.recorder import SinkConfig, paths
 from services.recorder.scene import ARM_COLOURS
 
-pytestmark = pytest.mark.timeout(300)
+_MISSING = None if chromium_executable() is not None else (
+    "chromium is not installed: the web viewer test needs a browser")
+pytestmark = [pytest.mark.timeout(300), pytest.mark.requires_system(_MISSING)]
 
 TICKS = 300
 RECORDING_ID = "web-viewer-test"
 WIDTH, HEIGHT = 1600, 1000
-
-if chromium_executable() is None:  # never silently: .ci/run installs it
-    pytest.fail("chromium is missing (apt-get install chromium; .ci/run does): the web "
-                "viewer test needs a browser", pytrace=False)
 
 #: The viewer's active recording as base64 RRD (throws while there is none yet).
 SAVE_JS = """(() => {
