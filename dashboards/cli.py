@@ -41,14 +41,22 @@ def report_command(
 ) -> None:
     """Summary metrics and plots computed from a recording; writes PNGs, report.md/.html."""
     from dashboards.report import report
+    from services.summary import THRESHOLDS
 
     try:
         result = report(path, out_dir)
     except (FileNotFoundError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
+    v = result.summary["verdict"]
+    applies = v["source"] != "scenario"
     for name, value in result.summary["metrics"].items():
-        typer.echo(f"{name:28s} {value}")
+        typer.echo(f"{name:28s} {value}" + ("" if applies or name not in THRESHOLDS
+                                             else "  (demo bound: n/a)"))
+    failed = [i["name"] for i in v["items"] if i["verdict"] in ("FAIL", "XPASS")]
+    typer.echo(f"verdict: {'PASSED' if v['passed'] else 'FAILED'} ({v['source']}"
+               + (f" {v['name']}" if v["source"] == "scenario" else "")
+               + (f"; failed: {', '.join(failed)}" if failed else "") + ")")
     typer.echo(f"report: {result.html} ({len(result.images)} plots)")
 
 

@@ -13,19 +13,49 @@ __all__ = ["write_pages"]
 
 
 def _fmt(value) -> str:
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {_fmt(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+    if isinstance(value, str):
+        return value
     return format_value(value, missing="n/a")
 
 
+def _scenario_run(summary: dict) -> bool:
+    return (summary.get("verdict") or {}).get("source") == "scenario"
+
+
 def _metric_rows(summary: dict) -> list[tuple[str, str, str, str]]:
+    """Each metric with the demo's bound; in a scenario run the bounds do not apply (n/a):
+    the scenario's assertions are the verdict."""
     rows = []
+    scenario = _scenario_run(summary)
     for name, value in summary["metrics"].items():
         bound = THRESHOLDS.get(name)
-        if bound is None or value is None:
-            verdict = ""
+        if bound is None:
+            rows.append((name, _fmt(value), "", ""))
+        elif scenario:
+            rows.append((name, _fmt(value), f"n/a (demo: ≤ {bound})", "n/a"))
         else:
-            verdict = "pass" if value <= bound else "FAIL"
-        rows.append((name, _fmt(value), "" if bound is None else f"≤ {bound}", verdict))
+            verdict = "" if value is None else ("pass" if value <= bound else "FAIL")
+            rows.append((name, _fmt(value), f"≤ {bound}", verdict))
     return rows
+
+
+def _verdict_rows(summary: dict) -> tuple[str, list[str], list[tuple]]:
+    """(title, header, rows) of the verdict: the scenario's assertions, or the demo bounds."""
+    v = summary.get("verdict")
+    if v is None:
+        return "Verdict", ["", ""], []
+    word = "PASSED" if v["passed"] else "FAILED"
+    if v["source"] == "scenario":
+        title = f"Verdict: {word} (scenario {v['name']}: its assertions)"
+        rows = [(i["verdict"], i["name"], _fmt(i["value"]), _fmt(i["bound"]), i["note"])
+                for i in v["items"]]
+        return title, ["", "assertion", "value", "bound", "note"], rows
+    title = f"Verdict: {word} (the demo's bounds: metrics below)"
+    return title, ["", "metric beyond its bound"], [("FAIL", i["name"]) for i in v["items"]]
 
 
 def _loop_rows(summary: dict) -> list[tuple[str, ...]]:
@@ -42,10 +72,14 @@ def _sections(summary: dict, info: dict) -> list[tuple[str, list[str], list[tupl
     states = [(str(s["tick"]), s["side"], s["change"]) for s in summary["states"]]
     rejected = [(svc, reason, str(n)) for svc, reasons in summary["rejected"].items()
                 for reason, n in reasons.items()]
+    metrics_title = "Metrics (computed from the recording)"
+    if _scenario_run(summary):
+        metrics_title += "; the demo's bounds do not apply to a scenario run"
+    verdict = [_verdict_rows(summary)] if summary.get("verdict") else []
     return [
+        *verdict,
         ("Run", ["", ""], run),
-        ("Metrics (computed from the recording)", ["metric", "value", "bound", ""],
-         _metric_rows(summary)),
+        (metrics_title, ["metric", "value", "bound", ""], _metric_rows(summary)),
         ("Loops", ["loop", "ticks", "period p50 µs", "period p99 µs", "compute p50 µs",
                    "deadline misses"], _loop_rows(summary)),
         ("State transitions", ["tick", "side", "change"], states),

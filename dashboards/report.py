@@ -6,7 +6,9 @@ configuration from ``/run/config``, recomputes the summary with
 ``services.summary.build_summary`` (the same function the run printed its summary with, so
 the metrics agree), and writes into ``out_dir``: ``summary.json``, PNG plots
 (``tracking_error``, ``forces``, ``orientation_error``, ``loop_timing`` and ``lyapunov``
-when recorded) and ``report.md`` / ``report.html`` embedding them.
+when recorded) and ``report.md`` / ``report.html`` embedding them. Their verdict is the one
+the run's command gave (:mod:`dashboards.verdict`): a scenario's assertions (the demo's
+bounds then show as n/a), else the demo's bounds.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 from dashboards import plots
 from dashboards.page import write_pages
 from dashboards.readback import Recording, check_rrd_header, load_recording
+from dashboards.verdict import find_scenario, verdict
 from services.recorder.sinks import SinkConfig, SinkProcesses, rerun_executable
 
 __all__ = ["Report", "find_rrd", "replay", "report"]
@@ -72,9 +75,12 @@ def _rejected(recording: Recording) -> dict:
     return out
 
 
-def report(path_rrd_or_run_dir: str | Path, out_dir: str | Path, config=None) -> Report:
+def report(path_rrd_or_run_dir: str | Path, out_dir: str | Path, config=None,
+           scenario: dict | None = None) -> Report:
     """Write the report of one recording into ``out_dir`` (created); see the module doc.
-    ``config`` overrides the configuration stored in the recording."""
+    ``config`` overrides the configuration stored in the recording. ``scenario`` (a
+    scenario result's JSON; default: ``scenario.json`` beside the recording) makes the
+    scenario's assertions the verdict (:mod:`dashboards.verdict`)."""
     from services.summary import build_summary, metrics_context, write_summary
 
     rrd = find_rrd(path_rrd_or_run_dir)
@@ -91,6 +97,8 @@ def report(path_rrd_or_run_dir: str | Path, out_dir: str | Path, config=None) ->
         raise ValueError(f"{rrd}: no /run/config in the recording; pass config=")
     rec = recording.records
     summary = build_summary(rec, config, _loops(recording), _rejected(recording))
+    summary["verdict"] = verdict(summary, scenario if scenario is not None
+                                 else find_scenario(rrd))
     summary_json = out / "summary.json"
     write_summary(summary, summary_json)
     period = 1.0 / config.run.rate_hz

@@ -165,3 +165,54 @@ def test_report_and_replay_refuse_a_file_that_is_no_recording(run_dir, tmp_path,
     if kind in ("garbage", "empty"):  # a truncated recording can still be viewed
         served = CliRunner().invoke(_app(), ["replay", "--web", str(bad)])
         assert served.exit_code == 2 and "not a Rerun recording" in served.output
+
+
+SCENARIO_RESULT = {
+    "scenario": "blackout_contact", "passed": True,
+    "assertions": [
+        {"name": "hold_within cut", "passed": True, "value": 12, "bound": 25},
+        {"name": "metric position_rms_mm", "passed": False, "value": 9.5, "bound": 5.0,
+         "known_failure": "the blackout's own error"},
+        {"name": "ages", "passed": None, "value": None, "bound": None,
+         "skipped": "realtime only"},
+    ],
+}
+
+
+def test_a_scenario_runs_report_takes_its_assertions_as_the_verdict(run_dir, tmp_path):
+    """The demo's bounds do not apply to a scenario run: n/a, and the verdict is the
+    scenario's (here PASSED, whatever the demo bounds would say)."""
+    _, _, out = run_dir
+    run = tmp_path / "scenario-run"
+    run.mkdir()
+    (run / "recording.rrd").write_bytes((out / "recording.rrd").read_bytes())
+    (run / "scenario.json").write_text(json.dumps(SCENARIO_RESULT))
+    result = report(run, tmp_path / "rep")
+    v = result.summary["verdict"]
+    assert (v["source"], v["name"], v["passed"]) == ("scenario", "blackout_contact", True)
+    assert [i["verdict"] for i in v["items"]] == ["PASS", "XFAIL", "SKIP"]
+    md = result.markdown.read_text()
+    assert "Verdict: PASSED (scenario blackout_contact: its assertions)" in md
+    assert "| force_reflection_error_pct |" in md and "n/a (demo: ≤ 5.0) | n/a |" in md
+    assert "| FAIL |" not in md and "| pass |" not in md
+    assert json.loads(result.summary_json.read_text())["verdict"]["passed"] is True
+    cli = CliRunner().invoke(_app(), ["report", str(run), "--out", str(tmp_path / "c")])
+    assert cli.exit_code == 0 and "verdict: PASSED (scenario blackout_contact)" in cli.output
+    failing = dict(SCENARIO_RESULT, assertions=SCENARIO_RESULT["assertions"][:1] + [
+        {"name": "hold_within cut", "passed": False, "value": 99, "bound": 25}])
+    again = report(run, tmp_path / "rep2", scenario=failing)
+    assert again.summary["verdict"]["passed"] is False
+    assert "Verdict: FAILED (scenario blackout_contact" in again.markdown.read_text()
+
+
+def test_any_other_runs_report_takes_the_demo_bounds_as_the_verdict(run_dir, tmp_path):
+    from services.summary import check_thresholds
+
+    _, _, out = run_dir
+    result = report(out, tmp_path / "rep")
+    v = result.summary["verdict"]
+    failures = check_thresholds(result.summary)
+    assert v["source"] == "demo bounds" and v["passed"] is (not failures)
+    assert [i["name"] for i in v["items"]] == failures
+    word = "PASSED" if not failures else "FAILED"
+    assert f"Verdict: {word} (the demo's bounds" in result.markdown.read_text()

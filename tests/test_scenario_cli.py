@@ -44,6 +44,12 @@ def test_a_bound_too_tight_fails_with_a_clear_message_and_the_run_is_recorded(tm
     assert "PASS  all_finite" in result.output or "PASS all_finite" in result.output
     assert (out / "recording.rrd").stat().st_size > 0
     assert (out / "report.html").exists()
+    # one verdict: the report's is the scenario's (its assertions), the demo bounds n/a
+    md = (out / "report.md").read_text()
+    assert "Verdict: FAILED (scenario too_tight: its assertions)" in md
+    assert "| FAIL | position_rms_mm |" in md and "n/a (demo: ≤ 2.0) | n/a |" in md
+    later = CliRunner().invoke(app, ["report", str(out), "--out", str(tmp_path / "again")])
+    assert later.exit_code == 0 and "verdict: FAILED (scenario too_tight" in later.output
     import json
 
     data = json.loads((tmp_path / "r.json").read_text())

@@ -121,9 +121,11 @@ def run_cmd(
         write_result(result, json_path)
     if rrd is not None and rrd.exists():
         from dashboards.report import report
+        from dashboards.verdict import SCENARIO_JSON
 
+        write_result(result, out / SCENARIO_JSON)  # the report's verdict, now and later
         page = report(rrd, out, config=result.config)
-        typer.echo(f"recording: {rrd}; report: {page.html}")
+        typer.echo(f"recording: {rrd}; report: {page.html} (verdict: the assertions above)")
     if not result.passed:
         typer.echo(f"FAILED: {sc.name}", err=True)
         raise typer.Exit(1)
