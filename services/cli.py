@@ -69,10 +69,13 @@ def sim(
     summary_json: SummaryOpt = None,
     delay_ticks: Annotated[int | None, typer.Option(help="Cross-site delay (ticks).")] = None,
 ) -> None:
-    """Run the one-process lockstep reference loop and print its summary."""
+    """Run the one-process lockstep reference loop and print its summary.
+
+    Exits 1 when a metric is outside its bound, as ``teleop demo`` does.
+    """
     from services.display import print_summary
     from services.local import run_reference
-    from services.summary import build_summary, loop_stats, write_summary
+    from services.summary import build_summary, check_thresholds, loop_stats, write_summary
 
     cfg = _load(
         config,
@@ -90,6 +93,10 @@ def sim(
                f"({run.records.n / 1000.0 / run.wall_s:.1f}x real time)")
     if summary_json is not None:
         write_summary(summary, summary_json)
+    failures = check_thresholds(summary)
+    if failures:
+        typer.echo("FAILED: " + "; ".join(failures), err=True)
+        raise typer.Exit(1)
 
 
 ClockOpt = Annotated[

@@ -105,11 +105,15 @@ def _base() -> dict:
     return nested(FULL)
 
 
-def _check(result, names: list[str] | None = None) -> None:
-    """Accepted (exit 0), or refused with exit 2 and an error naming one of ``names``."""
+def _check(result, names: list[str] | None = None, ran: bool = False) -> None:
+    """Accepted (exit 0), or refused with exit 2 and an error naming one of ``names``;
+    ``ran``: a run may also end with exit 1, a metric out of bounds ("FAILED: ...")."""
     assert "Traceback" not in result.output, result.output
     assert result.exception is None or isinstance(result.exception, SystemExit), (
         repr(result.exception), result.output)
+    if ran and result.exit_code == 1:
+        assert "FAILED: " in result.output and " > " in result.output, result.output
+        return
     assert result.exit_code in (0, 2), (result.exit_code, result.output)
     if result.exit_code == 2:
         assert "error:" in result.output or "Error" in result.output, result.output
@@ -206,13 +210,14 @@ ARGS = st.fixed_dictionaries({}, optional={
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(args=ARGS)
 def test_sim_arguments_are_run_or_refused_cleanly(tmp_path, args):
-    """``teleop sim`` with random flags: a valid set runs (3 ticks), any other is refused
-    naming the flag or its field."""
+    """``teleop sim`` with random flags: a valid set runs (3 ticks; exit 1 if a metric is
+    out of bounds, as in ``teleop demo``), any other is refused naming the flag or its
+    field."""
     argv = ["sim"] + [x for flag, value in args.items() for x in (flag, value)]
     result = CliRunner().invoke(app, argv, env={"TELEOP__RUN__MAX_TICKS": "3"})
     fields = {"--scenario": "run.scenario", "--orientation": "control.orientation",
               "--delay-ticks": "delay"}
-    _check(result, [n for flag in args for n in (flag, fields[flag])])
+    _check(result, [n for flag in args for n in (flag, fields[flag])], ran=True)
 
 
 @settings(max_examples=15, deadline=None, derandomize=True,
