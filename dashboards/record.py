@@ -40,7 +40,9 @@ def open_sink(config, sinks: SinkConfig, recording_id: str | None = None) -> Rer
         APPLICATION_ID, recording_id or uuid.uuid4().hex, sinks,
         period_s=1.0 / config.run.rate_hz,
         force_scale=config.control.gains.alpha * config.mapping.scale,
-        blueprint=teleop_blueprint(),
+        # without a sink Rerun's recording is disabled and refuses a blueprint (an error
+        # with a traceback in the recorder's log)
+        blueprint=teleop_blueprint() if sinks.any else None,
     )
     sink.log_scene(kraft_urdf_path(), config.slave_site.urdf_path(),
                    config.slave_site.environment)
