@@ -9,6 +9,7 @@ import numpy as np
 from services.nodes.samples import ControllerOutput, PoseSample
 from teleop_core.control import SlaveController
 from teleop_core.messages import SafetyState
+from teleop_core.safety.equilibrium import equilibrium_error
 from teleop_core.safety.state_machine import SafetyMachine
 
 __all__ = ["SlaveControlNode"]
@@ -22,10 +23,11 @@ class SlaveControlNode:
     coupling fades in. In ESTOP only gravity compensation and joint damping act (a real arm
     would also close its brakes).
 
-    The coupling error e = [Δx; δε̂] (eqs. 15, 36b) of the last ENGAGED tick is kept as
-    ``e_hold``; while holding, the machine is told |e − e_hold| (position and δε̂ parts), so
-    that it may re-engage on a master that kept its mapping (in contact e is the push, not
-    zero) as well as on one that re-indexed (e ≈ 0).
+    While holding, the machine is told how far the coupling error e = [Δx; δε̂] (eqs. 15,
+    36b) is from the error the contact wrench of the last ENGAGED tick held in equilibrium
+    (:func:`teleop_core.safety.equilibrium.equilibrium_error`, eq. 31): in contact that is
+    the push (a master that kept its mapping brings it back), in free space zero, so a
+    tracking lag at the HOLD is never taken for a push.
     """
 
     def __init__(self, controller: SlaveController, safety: SafetyMachine, dynamics) -> None:
@@ -36,7 +38,8 @@ class SlaveControlNode:
         self._hold_gains = (np.zeros(controller.model.dof), np.zeros(controller.model.dof))
         self._last_error = (math.inf, math.inf)
         self._e = None  # the coupling error of the last tick
-        self._e_hold = None  # ... of the last ENGAGED tick
+        self._engaged = None  # (wrench, W) of the last ENGAGED tick
+        self._e_eq = None  # the error its wrench held (computed once per HOLD)
 
     def step(self, tick: int, q, qd, wrench, peer: PoseSample | None) -> ControllerOutput:
         q = np.asarray(q, dtype=float)
@@ -44,8 +47,10 @@ class SlaveControlNode:
         age = None if peer is None else tick - peer.tick
         state = None if peer is None else peer.state
         held = (math.inf, math.inf)
-        if self._e_hold is not None and self.safety.state != SafetyState.ENGAGED:
-            d = self._e - self._e_hold
+        if self._engaged is not None and self.safety.state != SafetyState.ENGAGED:
+            if self._e_eq is None:
+                self._e_eq = equilibrium_error(*self._engaged, self.controller.kp)
+            d = self._e - self._e_eq
             held = (float(np.sqrt(d[:3] @ d[:3])), float(np.sqrt(d[3:] @ d[3:])))
         decision = self.safety.update(age, state, *self._last_error,
                                       held_error_m=held[0], held_error_eps=held[1])
@@ -63,7 +68,7 @@ class SlaveControlNode:
             e = self._e = ctl.error.e
             self._last_error = (float(np.sqrt(e[:3] @ e[:3])), float(np.sqrt(e[3:] @ e[3:])))
             if decision.state == SafetyState.ENGAGED:
-                self._e_hold = e
+                self._engaged, self._e_eq = (np.array(wrench, dtype=float), ctl.error.W), None
         echo = -1 if peer is None else peer.tick
         energy = 0.0 if ctl.passivity is None else ctl.passivity.energy_in_j
         out = PoseSample(

@@ -34,9 +34,11 @@ Slave::
     HOLD ─recovered, master pose in ENGAGED, aligned─▶ ENGAGED (ramp up)
 
 *Aligned*: the coupling error e = [Δx; δε̂] (eqs. 15, 36b) is within ``engage_tolerance_m``/
-``_eps`` of zero (a master that re-indexed onto this slave) or of the error the slave had
-when it entered HOLD (``held_error_*``, measured by the node: a master that kept its mapping
-and did not move; in contact e is the push, ~8 mm at 16 N, not zero).
+``_eps`` of zero (a master that re-indexed onto this slave) or of the error the contact
+held in equilibrium when the slave entered HOLD (``held_error_*``, measured by the node from
+its last engaged wrench, eq. 31, :mod:`teleop_core.safety.equilibrium`): a master that kept
+its mapping and did not move brings that error back; pushing 16 N on the wall it is 8 mm,
+in free space zero (a tracking lag at the HOLD is not a push to bring back).
 
 ESTOP is entered from any state on request and latched until :meth:`clear_estop`.
 The master re-indexes its workspace mapping onto the slave's pose whenever it leaves
@@ -104,7 +106,8 @@ class SafetyMachine:
     ) -> SafetyDecision:
         """One tick. ``clutch`` (master only): the operator holds the clutch button.
         ``moved_*`` (master): how far its mapped pose moved since it left ENGAGED (unknown:
-        re-index). ``held_error_*`` (slave): |e − e at HOLD entry| (unknown: only |e|)."""
+        re-index). ``held_error_*`` (slave): |e − e_eq|, e_eq the error its contact held
+        when it left ENGAGED (unknown: only |e| counts)."""
         fresh = peer_age_ticks is not None and peer_age_ticks <= self.config.stale_ticks
         self._fresh_run = min(self._fresh_run + 1, self.config.recover_ticks) if fresh else 0
         recovered = self._fresh_run >= self.config.recover_ticks
