@@ -10,11 +10,14 @@ RUN apt-get update \
 WORKDIR /opt/teleop
 COPY pyproject.toml README.md ./
 COPY teleop_core ./teleop_core
+COPY teleop_kernels ./teleop_kernels
 COPY sim_hw ./sim_hw
 COPY services ./services
 COPY dashboards ./dashboards
+# The compiled controller kernels (numba) are built once here, into the image's cache.
 RUN pip install --no-cache-dir . \
-    && teleop version
+    && teleop version \
+    && python -c "from services.config import load_config; from services.nodes import build; build.compile_kernels(load_config(None, {}))"
 
 ENV PYTHONUNBUFFERED=1
 # Configs are mounted here (compose.yaml: ./deploy:/deploy:ro).

@@ -113,7 +113,7 @@ def run_cell(
 
     ``control(procs, run)`` (tests, fault injection) runs in a thread beside the processes.
     """
-    build.compile_controllers(config)  # once here, not in each service at start-up
+    build.compile_kernels(config)  # once here, not in each service at start-up
     port = free_port()
     hub = f"tcp/127.0.0.1:{port}"
     hub_cfg = config.transport.model_copy(update={"mode": "peer", "listen": [hub], "connect": []})

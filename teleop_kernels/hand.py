@@ -77,3 +77,12 @@ def hand_substep(q, qd, tau_cmd, fixed, offsets, T_flange_tool, static, kinetic,
             acc += J[r, i] * wrench[r]
         out[i] = out[i] + acc
     return out
+
+
+def warm_up(n: int = 6) -> None:
+    """Compile :func:`hand_substep` (or load it from numba's cache) for an ``n``-joint arm,
+    with the argument types the master site passes."""
+    z, v = np.zeros(n), np.zeros
+    hand_substep(z, z.copy(), z.copy(), np.tile(np.eye(4), (n, 1, 1)), z.copy(), np.eye(4),
+                 z.copy(), z.copy(), 0.01, 0.0, z.copy(), 0.0, v(3), np.array([0.0, 0.0, 0.0, 1.0]),
+                 v(6), v(4))

@@ -22,13 +22,14 @@ from teleop_core.friction import kraft_default_preload
 from teleop_core.kinematics import kraft_master, slave_arm
 from teleop_core.safety.state_machine import SafetyMachine
 from teleop_kernels.controllers import CompiledMasterController, CompiledSlaveController
+from teleop_kernels.hand import warm_up as hand_warm_up
 
 __all__ = [
     "build_master_arm",
     "build_master_control",
     "build_slave_arm",
     "build_slave_control",
-    "compile_controllers",
+    "compile_kernels",
     "scenario_of",
 ]
 
@@ -64,12 +65,13 @@ def build_slave_control(config) -> SlaveControlNode:
                             gravity)
 
 
-def compile_controllers(config) -> None:
-    """Compile both controllers' kernels (numba keeps them in its on-disk cache), e.g. once
-    in a parent process before it starts the services, so that they load the compiled code
-    instead of each compiling it at start-up."""
+def compile_kernels(config) -> None:
+    """Compile the controllers' and the master site's kernels (numba keeps them in its
+    on-disk cache), e.g. once in a parent process before it starts the services, so that
+    they load the compiled code instead of each compiling it at start-up."""
     _master_controller(config)
     _slave_controller(config)
+    hand_warm_up(kraft_master().dof)
 
 
 def _master_controller(config) -> CompiledMasterController:
