@@ -116,6 +116,8 @@ def test_cell_cpu_figures_sum_the_services_and_convert_to_us_per_tick():
     assert flat["realtime_cell_cpu_cores"] == pytest.approx(0.25 + 0.5 + 0.75 + 1.0)
     assert flat["master.cpu_us_per_tick"] == pytest.approx(500.0)
     assert flat["master.sampled_main_cores"] == pytest.approx(0.2)
+    assert flat["master_site_cores"] == pytest.approx(0.5 + 0.25)
+    assert flat["rt_budget_per_cpu"] is None or 0.0 < flat["rt_budget_per_cpu"] <= 1.0
     # A service that did not report makes the figure NaN (never a made-up zero).
     del finals["slave"]["loop"]
     assert math.isnan(cpu_figures({}, finals)["realtime_cell_cpu_cores"])

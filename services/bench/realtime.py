@@ -112,6 +112,11 @@ def cpu_figures(cpu: dict, finals: dict | None = None, rate_hz: float = 1000.0
         flat[f"{name}.cores"] = round(cores, 3)
         flat[f"{name}.cpu_us_per_tick"] = round(1e6 * cores / rate_hz, 1)
     flat = {"realtime_cell_cpu_cores": round(total, 3), **flat}
+    # Pinned by site (run.cpu_affinity = "by_site"), each site's loops share one CPU, whose
+    # FIFO time the kernel caps at sched_rt_runtime_us per sched_rt_period_us.
+    for site in ("master", "slave"):
+        flat[f"{site}_site_cores"] = round(flat[f"{site}.cores"] + flat[f"{site}-hw.cores"], 3)
+    flat["rt_budget_per_cpu"] = rt_budget()
     sample = cpu.get("cores") or {}
     for name, threads in sample.items():
         flat[f"{name}.sampled_cores"] = threads.get("total", 0.0)
@@ -119,6 +124,20 @@ def cpu_figures(cpu: dict, finals: dict | None = None, rate_hz: float = 1000.0
     if sample:
         flat["sample_wall_s"] = round(cpu.get("wall_s", 0.0), 3)
     return flat
+
+
+def rt_budget() -> float | None:
+    """The share of each CPU the kernel lets FIFO tasks use (``sched_rt_runtime_us`` over
+    ``sched_rt_period_us``; 0.95 by default, None where unreadable, 1.0 when unlimited).
+    Beyond it every FIFO task of the CPU stops for the rest of the period."""
+    try:
+        with open("/proc/sys/kernel/sched_rt_runtime_us") as f:
+            runtime = int(f.read())
+        with open("/proc/sys/kernel/sched_rt_period_us") as f:
+            period = int(f.read())
+    except (OSError, ValueError):
+        return None
+    return 1.0 if runtime < 0 else round(runtime / period, 3)
 
 
 def loop_figures(finals: dict, rate_hz: float = 1000.0) -> dict[str, dict]:
