@@ -36,6 +36,17 @@ def cmd(seq: int, tick: int | None = None, stamp_ns: int | None = None, sender: 
     )
 
 
+MS = 1_000_000
+T0 = 10**12  # an arbitrary monotonic clock reading, ns
+
+
+def live(seq: int, stamp_ns: int | None = None, sender: str = "ctl", tick: int | None = None):
+    """A message of a 1 kHz sender: stamps 1 ms apart."""
+    tick = (seq if seq < 2**62 else 0) if tick is None else tick
+    return cmd(seq, tick=tick, stamp_ns=T0 + MS * seq if stamp_ns is None else stamp_ns,
+               sender=sender)
+
+
 def reasons(stream_filter: StreamFilter, msgs, **now) -> list[str | None]:
     return [stream_filter.check(m, **now).reason for m in msgs]
 
@@ -54,12 +65,12 @@ def test_duplicates_and_late_messages():
 
 def test_replayed_old_messages_are_rejected():
     f = StreamFilter(replay_window=8)
-    history = [cmd(s) for s in range(1, 101)]
+    history = [live(s) for s in range(1, 1001)]  # one second at 1 kHz
     assert all(f.check(m) for m in history)
-    replay = reasons(f, history)  # the whole history again, identical bytes and stamps
+    replay = reasons(f, history[:400] + history[-8:])  # older than MAX_STAMP_GAP_NS; newest 8
+    assert set(replay[:400]) == {"out_of_order"}  # a replay older than the stamp gap
     assert replay[-8:] == ["duplicate"] * 8  # inside the window: known duplicates
-    assert set(replay[:-8]) == {"out_of_order"}  # older than the window: merely too old
-    assert f.accepted == 100 and f.restarts == 0
+    assert f.accepted == 1000 and f.resyncs == 0
 
 
 def test_stale_by_ticks():
@@ -98,22 +109,26 @@ def test_filter_locks_onto_the_first_sender_until_reset():
     assert f.check(cmd(1, sender="b"))
 
 
-def test_a_restarted_sender_is_accepted_but_a_replay_is_not():
+def test_a_restarted_sender_is_confirmed_but_a_replay_is_not():
     f = StreamFilter()
     assert all(f.check(cmd(s)) for s in range(1, 51))  # stamps 1000..50000
-    old = cmd(10)
-    restarted = cmd(1, stamp_ns=60_000)  # seq starts again, its clock has moved on
-    assert f.check(old).reason == "duplicate"
-    assert f.check(restarted)
-    assert f.restarts == 1 and f.last_seq == 1
-    assert f.check(cmd(2, stamp_ns=61_000))
+    assert f.check(cmd(10)).reason == "duplicate"
+    # seq starts again, its clock has moved on: taken over by its CONFIRM_MESSAGES-th message
+    restarted = [cmd(s, stamp_ns=60_000 + 1000 * s) for s in range(1, 8)]
+    got = [f.check(m) for m in restarted]
+    assert [v.accepted for v in got] == [False] * 4 + [True] * 3
+    assert [v.resynced for v in got] == [False] * 4 + [True, False, False]
+    assert got[0].reason == "out_of_order"
+    assert f.resyncs == f.restarts == 1 and f.last_seq == 7
     assert f.check(cmd(30)).reason == "out_of_order"  # first incarnation's stamp 30000: replay
     strict = StreamFilter(accept_restarts=False)
-    assert strict.check(cmd(50)) and strict.check(restarted).reason == "out_of_order"
+    assert strict.check(cmd(50))
+    assert set(reasons(strict, restarted)) == {"out_of_order"}
 
 
 def test_filter_configuration_is_checked():
-    for kwargs in ({"max_age_ticks": -1}, {"max_age_ns": -1}, {"replay_window": 0}):
+    for kwargs in ({"max_age_ticks": -1}, {"max_age_ns": -1}, {"replay_window": 0},
+                   {"max_seq_gap": 0}, {"max_stamp_gap_ns": -1}, {"confirm_messages": 0}):
         with pytest.raises(ValueError, match=next(iter(kwargs))):
             StreamFilter(**kwargs)
 
@@ -206,3 +221,216 @@ def test_receive_never_raises_on_garbage(buf):
     f = StreamFilter(max_age_ticks=10)
     assert receive(buf, f, counters, now_tick=0) is None
     assert counters.total() == 1
+
+
+# ----------------------------------------------------- continuity and confirmation (forgeries)
+
+LAST = 1000  # the live stream's last seq before a forgery; its stamp is T0 + LAST ms
+LAST_NS = T0 + MS * LAST
+MIN = 60 * 1000 * MS
+
+#: The forged single messages of "Hostile input, round two": (seq, stamp_ns).
+FORGERIES = {
+    "stamp +1 s, seq 1": (1, LAST_NS + 1000 * MS),
+    "stamp +1 min, seq 1": (1, LAST_NS + MIN),
+    "stamp +50 min, seq 1": (1, LAST_NS + 50 * MIN),
+    "stamp +1 s, seq last+1": (LAST + 1, LAST_NS + 1000 * MS),
+    "stamp +1 min, seq last+1": (LAST + 1, LAST_NS + MIN),
+    "stamp +50 min, seq last+1": (LAST + 1, LAST_NS + 50 * MIN),
+    "seq 2**63": (2**63, LAST_NS + MS // 2),
+    "seq last+10**6": (LAST + 10**6, LAST_NS + MS // 2),
+    "seq reset, current stamp": (1, LAST_NS + MS // 2),
+    "seq reset, older stamp": (1, LAST_NS - 100 * MS),
+    "seq reset, much older stamp": (1, LAST_NS - 10 * MIN),
+}
+
+
+def live_filter(**kwargs) -> StreamFilter:
+    f = StreamFilter(**kwargs)
+    assert all(f.check(live(s)) for s in range(1, LAST + 1))
+    return f
+
+
+def state(f: StreamFilter):
+    return f.last_seq, f.last_stamp_ns, list(f._ring), f.sender_id, f.accepted, f.resyncs
+
+
+@pytest.mark.parametrize("kind", sorted(FORGERIES))
+def test_a_single_forged_message_is_rejected_and_changes_nothing(kind):
+    """The case of the issue: seq 1 and a stamp 50 min ahead cut the stream for good."""
+    f = live_filter()
+    seq, stamp = FORGERIES[kind]
+    before = state(f)
+    verdict = f.check(live(seq, stamp))
+    assert not verdict and verdict.reason in {"out_of_order", "duplicate"}
+    assert state(f) == before, "a rejected message never updates the current track"
+    assert all(f.check(live(s)) for s in range(LAST + 1, LAST + 100))
+    assert f.resyncs == 0 and f.candidate is None
+
+
+@pytest.mark.parametrize("kind", sorted(FORGERIES))
+def test_a_forged_burst_shorter_than_the_confirmation_changes_nothing(kind):
+    f = live_filter()
+    seq, stamp = FORGERIES[kind]
+    forged = [live(seq + i, stamp + i * MS) for i in range(f.confirm_messages - 1)]
+    # in a row, then interleaved with the live stream
+    assert not any(f.check(m) for m in forged)
+    s = LAST + 1
+    for m in forged:
+        assert f.check(live(s)) and not f.check(m)
+        s += 1
+    assert all(f.check(live(n)) for n in range(s, s + 50))
+    assert f.resyncs == 0
+
+
+@pytest.mark.parametrize("kind", sorted(FORGERIES))
+def test_a_confirmed_forged_burst_is_taken_back_by_the_live_stream(kind):
+    """A burst of confirm_messages forged messages between two live ones wins the stream; the
+    live sender takes it back with its confirm_messages-th message (no permanent cut)."""
+    f = live_filter()
+    seq, stamp = FORGERIES[kind]
+    if stamp < LAST_NS - f.max_stamp_gap_ns:
+        pytest.skip("too old to start a candidate at all")
+    forged = [live(seq + i, stamp + i * MS) for i in range(f.confirm_messages)]
+    got = [f.check(m).accepted for m in forged]
+    assert got == [False] * (f.confirm_messages - 1) + [True]
+    after = [f.check(live(s)) for s in range(LAST + 1, LAST + 41)]
+    rejected = [not v for v in after]
+    assert sum(rejected) <= f.confirm_messages - 1 and all(after[f.confirm_messages - 1:])
+    assert f.resyncs in (1, 2) and f.last_seq == LAST + 40  # 1: continuous with the forgery
+
+
+def test_the_gap_bounds_and_the_confirmation_are_what_the_protocol_says():
+    from teleop_core.messages.filter import CONFIRM_MESSAGES, MAX_SEQ_GAP, MAX_STAMP_GAP_NS
+
+    assert (MAX_SEQ_GAP, MAX_STAMP_GAP_NS, CONFIRM_MESSAGES) == (5000, 500_000_000, 5)
+    f = live_filter()
+    assert f.check(live(LAST + 5000, LAST_NS + 500 * MS))  # both bounds inclusive
+    f = live_filter()
+    assert not f.check(live(LAST + 5001, LAST_NS + 500 * MS))
+    f = live_filter()
+    assert not f.check(live(LAST + 1, LAST_NS + 500 * MS + 1))
+    f = live_filter()
+    assert f.check(live(LAST + 1, LAST_NS))  # the same stamp: continuous
+    assert not live_filter().check(live(LAST + 1, LAST_NS - 1))  # newer seq, older stamp
+
+
+def test_a_restarted_sender_is_taken_over_after_confirm_messages():
+    f = live_filter()
+    for gap_ms in (300, 10_000, 50 * 60 * 1000):  # restarted at once, after 10 s, after 50 min
+        base = f.last_stamp_ns + gap_ms * MS
+        got = [f.check(live(s, base + s * MS)) for s in range(1, 30)]
+        assert [v.accepted for v in got] == [False] * 4 + [True] * 25
+        assert [v.resynced for v in got].count(True) == 1
+    assert f.resyncs == 3
+    assert f.check(live(LAST, LAST_NS)).reason == "out_of_order"  # the old incarnation
+
+
+def test_a_restart_survives_one_forged_message_in_its_confirmation():
+    f = live_filter()
+    base = LAST_NS + 300 * MS
+    msgs = [live(s, base + s * MS) for s in range(1, 30)]
+    msgs.insert(2, live(2**63, base + MIN))
+    got = [f.check(m).accepted for m in msgs]
+    assert got.index(True) <= 2 * f.confirm_messages  # well inside the 20-tick watchdog
+    assert all(got[got.index(True):]) and f.resyncs == 1
+
+
+def test_ordinary_loss_reordering_duplicates_and_resends_stay_continuous():
+    f = StreamFilter()
+    s, t = 0, T0
+    accepted = 0
+    for i in range(3000):
+        s += 1
+        t += 50 * MS if i % 100 == 0 else MS  # a lockstep re-send every now and then
+        if i % 7 == 3 or 1000 <= i < 1300:  # scattered loss; 300 lost in a row
+            continue
+        assert f.check(live(s, t)), (i, s)
+        accepted += 1
+    assert f.resyncs == 0 and f.accepted == accepted
+    # reordering within the window: the late one is out_of_order, the stream goes on
+    assert f.check(live(s + 2, t + 2 * MS)) and f.check(live(s + 1, t + MS)).reason == "out_of_order"
+    assert f.check(live(s + 2, t + 2 * MS)).reason == "duplicate"
+    assert f.check(live(s + 3, t + 3 * MS)) and f.resyncs == 0
+
+
+def test_lockstep_resends_every_50_ms_stay_continuous():
+    f = StreamFilter()
+    assert all(f.check(live(s, T0 + 50 * MS * s)) for s in range(1, 200))
+    t = f.last_stamp_ns
+    assert all(f.check(live(s, t + 100 * MS * (s - 199))) for s in range(200, 300))  # clock
+    assert f.resyncs == 0
+
+
+def test_a_two_second_outage_is_resynchronised_after_confirm_messages():
+    f = live_filter()
+    for first in (LAST + 2000, LAST + 1):  # the sender went on (all lost) / it was paused
+        base = f.last_stamp_ns + 2000 * MS
+        got = [f.check(live(first + i, base + i * MS)).accepted for i in range(20)]
+        assert got == [False] * 4 + [True] * 16
+        LAST_SEEN = first + 19
+        assert f.last_seq == LAST_SEEN
+    assert f.resyncs == 2
+
+
+def test_candidate_messages_never_touch_the_current_track():
+    f = live_filter()
+    before = state(f)
+    for i in range(f.confirm_messages - 1):
+        assert f.check(live(1 + i, LAST_NS + MIN + i * MS)).reason == "out_of_order"
+        assert state(f) == before
+    assert f.candidate == (4, LAST_NS + MIN + 3 * MS, 4)
+    assert f.check(live(LAST + 1)) and f.candidate is None  # the live stream drops it
+    f.reset()
+    assert f.candidate is None and f.last_seq == 0 and f.check(live(7, T0))
+
+
+def test_receive_counts_and_reports_resyncs():
+    counters, seen = RejectionCounters(), []
+    f = StreamFilter(expected_type=TorqueCommand)
+    for s in range(1, 10):
+        assert receive(encode(live(s)), f, counters, on_resync=seen.append) is not None
+    for s in range(1, 6):
+        receive(encode(live(s, T0 + MIN + s * MS)), f, counters, on_resync=seen.append)
+    assert counters.resyncs == 1 and f.resyncs == 1 and [m.seq for m in seen] == [5]
+    assert counters["out_of_order"] == 4 and "resyncs" not in counters.snapshot()
+    counters.reset()
+    assert counters.resyncs == 0
+
+
+_U64 = 2**64 - 1
+
+
+@settings(deadline=None, max_examples=1500)
+@given(
+    at=st.integers(1, 60),
+    dseq=st.one_of(st.integers(-2000, 10_000), st.integers(-(2**40), 2**63)),
+    dstamp=st.one_of(st.integers(-2 * 10**9, 2 * 10**9), st.integers(-(2**60), 2**62)),
+    lost=st.sets(st.integers(0, 120), max_size=30),
+)
+def test_one_forged_message_in_a_live_stream(at, dseq, dstamp, lost):
+    """Any single forged message interleaved into a live stream (with loss): it is accepted
+    only if it is continuous with the live stream (indistinguishable from the sender) and then
+    the live stream is never rejected for more than confirm_messages - 1 messages in a row;
+    otherwise it is rejected and the live stream is never rejected at all."""
+    f = StreamFilter()
+    stream = [live(s) for s in range(1, 121) if s not in lost]
+    forged_accepted, run, worst = None, 0, 0
+    for i, m in enumerate(stream):
+        if i == at:
+            seq = min(max(f.last_seq + dseq, 1), _U64)
+            stamp = min(max(f.last_stamp_ns + dstamp, 0), _U64)
+            continuous = (f.last_stamp_ns >= 0 and 0 < seq - f.last_seq <= f.max_seq_gap
+                          and 0 <= stamp - f.last_stamp_ns <= f.max_stamp_gap_ns)
+            forged_accepted = f.check(live(seq, stamp)).accepted
+            if forged_accepted:
+                assert continuous
+        if f.check(m).accepted:
+            run = 0
+        else:
+            run += 1
+            worst = max(worst, run)
+    if forged_accepted:
+        assert worst <= f.confirm_messages - 1
+    else:
+        assert worst == 0

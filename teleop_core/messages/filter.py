@@ -2,23 +2,56 @@
 
 A control loop wants the *latest* message of each stream and nothing older (DESIGN "One
 control tick": receivers drop stale, duplicated and out-of-order messages). One
-:class:`StreamFilter` per subscribed stream keeps the newest accepted ``seq`` and a bitmask
-of the ``replay_window`` sequence numbers below it, so a replayed or duplicated message is
-told apart from a merely late one.
+:class:`StreamFilter` per subscribed stream keeps the newest accepted ``seq`` and
+``stamp_ns`` (the *current track*) and the ``(seq, stamp_ns)`` of the messages it accepted
+among the ``replay_window`` sequence numbers up to it: a message with one of those seqs *and*
+the same stamp is a ``duplicate`` (a replayed or re-delivered copy), anything else older is
+merely late (``out_of_order``), or a candidate (below).
 
-Sender restarts: a restarted sender begins again at ``seq = 1``. A message whose ``seq`` is
-not newer but whose ``stamp_ns`` is newer than every message accepted so far can only come
-from a new incarnation (stamps are monotonic per sender and replays carry old stamps), so
-it is accepted and the filter resynchronises (``restarts`` counts these). Conversely a
-message with a newer ``seq`` but an older ``stamp_ns`` than the last accepted one comes from
-a past incarnation (a replay) and is ``out_of_order``. A sender whose monotonic clock went
-backwards (a rebooted machine) is therefore only accepted again after ``reset()``.
+Continuity. A message is *continuous* with a track whose newest message has ``(seq, stamp)``
+when ``seq < msg.seq <= seq + max_seq_gap`` and ``stamp <= msg.stamp_ns <= stamp +
+max_stamp_gap_ns``. Only continuous messages are accepted at once. Ordinary loss, jitter,
+the lockstep re-sends (every 50 ms, each with a fresh seq) and the site clock's announces
+(every 100 ms) stay continuous; a forged stamp 1 s ahead, a seq jump of more than
+``max_seq_gap`` (to 2**63) or a seq reset are not.
+
+Confirmation. A message that is neither continuous nor a duplicate nor older than what the
+filter trusts (see below) starts a *candidate* track: a restarted sender (seq 1 again), the
+sender after a long outage, or a forgery. The candidate is taken over (``resyncs`` counts
+the switches) by the ``confirm_messages``-th message of a row of messages each continuous
+with the previous one of the candidate, with no message of the current track accepted in
+between: an accepted current-track message drops the candidate, so one forged message or a
+shorter burst is never accepted while the real sender is alive, and a really restarted
+sender is taken over after ``confirm_messages`` messages. The messages of the candidate
+before that are rejected as ``out_of_order``. A discontinuous message that is not continuous
+with the candidate either replaces it.
+
+Which discontinuous messages may start or extend a candidate: those with a ``stamp_ns`` at
+least the current track's newest stamp minus ``max_stamp_gap_ns`` (stamps are monotonic per
+sender and replays carry old stamps; the tolerance lets the live stream win back, after
+``confirm_messages`` messages, from a forged message that was accepted because it looked
+continuous, stamped up to ``max_stamp_gap_ns`` ahead: the live messages are then
+discontinuous, stamped before it) or, once the filter has switched tracks,
+newer than the newest stamp of the track it switched away from (so that the real sender
+wins back a stream that a forged burst had taken over with stamps from the future). Older
+messages are ``out_of_order`` (or ``duplicate``): a replay older than ``max_stamp_gap_ns``
+is never accepted, a replay of a more recent capture only as a burst of at least
+``confirm_messages`` messages with none of the live stream in between, and the live stream
+then takes the stream back. A sender whose monotonic clock went backwards (a rebooted
+machine) is only accepted again after ``reset()``.
+
+A rejected message never changes the current track or the replay window (a candidate is
+only remembered as a candidate). The exception is ``stale``: a continuous (or confirming)
+message that is too old is still the stream's newest message, so it advances the track
+before being rejected for its age, as it always did.
 
 Staleness is measured in ticks (``max_age_ticks``: lockstep sim clock, where ticks are
 shared) or in nanoseconds (``max_age_ns``: age ``now_ns - stamp_ns``, meaningful only when
 sender and receiver read the same monotonic clock, i.e. the same host). Across machines
 without synchronised clocks use tick ages or the echo RTT instead. Not thread-safe: use one
-filter from one callback thread.
+filter from one callback thread. The filter does no I/O: the caller logs the switches
+(:attr:`StreamFilter.resyncs`, and the ``resynced`` flag of the verdict;
+:func:`~teleop_core.messages.receive` calls its ``on_resync``).
 """
 
 from __future__ import annotations
@@ -28,22 +61,47 @@ from dataclasses import dataclass
 from teleop_core.messages.errors import FILTER_REASONS
 from teleop_core.messages.header import MessageBase
 
-__all__ = ["ACCEPTED", "FilterResult", "StreamFilter"]
+__all__ = [
+    "ACCEPTED",
+    "CONFIRM_MESSAGES",
+    "MAX_SEQ_GAP",
+    "MAX_STAMP_GAP_NS",
+    "RESYNCED",
+    "FilterResult",
+    "StreamFilter",
+]
+
+#: Largest seq advance that is continuous: 0.5 s of messages at the highest rate the config
+#: allows (10 kHz), i.e. loss of up to that many messages in a row.
+MAX_SEQ_GAP = 5000
+#: Largest stamp advance that is continuous. Must stay below 1 s (a forged
+#: stamp 1 s ahead is not continuous) and well above the longest gap between two legitimate
+#: consecutive messages: lockstep re-sends every 50 ms, site clock announces every 100 ms.
+MAX_STAMP_GAP_NS = 500_000_000
+#: Messages of a candidate track, the first included, before the filter switches to it:
+#: 5 ms at 1 kHz, well inside the 20-tick watchdog.
+CONFIRM_MESSAGES = 5
 
 
 @dataclass(frozen=True, slots=True)
 class FilterResult:
-    """Verdict of :meth:`StreamFilter.check`; truthy when accepted."""
+    """Verdict of :meth:`StreamFilter.check`; truthy when accepted.
+
+    ``resynced``: this message made the filter switch to a new track (a restarted sender,
+    the end of a long outage — or a forged burst of ``confirm_messages``); log it."""
 
     accepted: bool
     reason: str | None = None
+    resynced: bool = False
 
     def __bool__(self) -> bool:
         return self.accepted
 
 
 ACCEPTED = FilterResult(True)
-_REJECT = {reason: FilterResult(False, reason) for reason in (*FILTER_REASONS, "out_of_range")}
+RESYNCED = FilterResult(True, None, True)
+_REJECT = {reason: FilterResult(False, reason) for reason in FILTER_REASONS}
+_STALE_RESYNCED = FilterResult(False, "stale", True)
 
 
 class StreamFilter:
@@ -52,6 +110,8 @@ class StreamFilter:
     ``expected_type`` is used by :func:`~teleop_core.messages.receive` when decoding.
     ``expected_sender``: if given, other senders are ``wrong_sender``; if not, the filter
     locks onto the sender of the first accepted message until :meth:`reset`.
+    ``accept_restarts=False``: never switch tracks (discontinuous messages are rejected
+    until :meth:`reset`).
     """
 
     def __init__(
@@ -63,7 +123,9 @@ class StreamFilter:
         max_age_ns: int | None = None,
         replay_window: int = 64,
         accept_restarts: bool = True,
-        max_stamp_jump_ns: int = 3600 * 10**9,
+        max_seq_gap: int = MAX_SEQ_GAP,
+        max_stamp_gap_ns: int = MAX_STAMP_GAP_NS,
+        confirm_messages: int = CONFIRM_MESSAGES,
     ) -> None:
         if max_age_ticks is not None and max_age_ticks < 0:
             raise ValueError(f"max_age_ticks: must be >= 0, got {max_age_ticks}")
@@ -71,27 +133,46 @@ class StreamFilter:
             raise ValueError(f"max_age_ns: must be >= 0, got {max_age_ns}")
         if not 1 <= replay_window <= 4096:
             raise ValueError(f"replay_window: must be 1..4096, got {replay_window}")
+        if max_seq_gap < 1:
+            raise ValueError(f"max_seq_gap: must be >= 1, got {max_seq_gap}")
+        if max_stamp_gap_ns < 0:
+            raise ValueError(f"max_stamp_gap_ns: must be >= 0, got {max_stamp_gap_ns}")
+        if confirm_messages < 1:
+            raise ValueError(f"confirm_messages: must be >= 1, got {confirm_messages}")
         self.expected_type = expected_type
         self.expected_sender = expected_sender
         self.max_age_ticks = max_age_ticks
         self.max_age_ns = max_age_ns
         self.replay_window = replay_window
         self.accept_restarts = accept_restarts
-        #: A stamp further than this ahead of the last accepted one is implausible (a
-        #: corrupted high bit): rejected as ``out_of_range`` and never remembered, so that
-        #: one bad message cannot make every later one look "older" (out_of_order).
-        self.max_stamp_jump_ns = max_stamp_jump_ns
-        self._window_mask = (1 << replay_window) - 1
+        self.max_seq_gap = max_seq_gap
+        self.max_stamp_gap_ns = max_stamp_gap_ns
+        self.confirm_messages = confirm_messages
         self.accepted = 0
-        self.restarts = 0
+        #: Switches to a candidate track (restarts, ends of long outages, forged bursts).
+        self.resyncs = 0
         self.reset()
 
+    @property
+    def restarts(self) -> int:
+        """Former name of :attr:`resyncs`."""
+        return self.resyncs
+
     def reset(self) -> None:
-        """Forget the stream's history (sender lock, last seq, replay window)."""
+        """Forget the stream's history (sender lock, last seq, replay window, candidate)."""
         self.sender_id: str | None = self.expected_sender
         self.last_seq = 0
         self.last_stamp_ns = -1
-        self._seen = 0  # bit i set: seq (last_seq - i) was accepted
+        #: slot seq % replay_window: (seq, stamp_ns) of an accepted message, or None
+        self._ring: list[tuple[int, int] | None] = [None] * self.replay_window
+        #: Stamp of the track the filter last switched away from (None: never switched).
+        self._left_stamp_ns: int | None = None
+        self._cand: tuple[int, int, int] | None = None  # (seq, stamp_ns, messages so far)
+
+    @property
+    def candidate(self) -> tuple[int, int, int] | None:
+        """The candidate track: ``(newest seq, newest stamp_ns, messages)``, or None."""
+        return self._cand
 
     def check(
         self, msg: MessageBase, now_tick: int | None = None, now_ns: int | None = None
@@ -103,48 +184,64 @@ class StreamFilter:
         """
         if self.sender_id is not None and msg.sender_id != self.sender_id:
             return _REJECT["wrong_sender"]
-        if self.last_stamp_ns >= 0 and msg.stamp_ns - self.last_stamp_ns > self.max_stamp_jump_ns:
-            return _REJECT["out_of_range"]
-        verdict = self._check_seq(msg)
-        if verdict is not None:
-            return verdict
+        resynced = False
+        if self.last_stamp_ns >= 0:  # a track exists
+            if self._continuous(msg, self.last_seq, self.last_stamp_ns):
+                self._cand = None
+            else:
+                verdict = self._discontinuous(msg)
+                if verdict is not None:
+                    return verdict
+                resynced = True
         self._remember(msg)
         if self.max_age_ticks is not None:
             if now_tick is None:
                 raise ValueError("now_tick: required by max_age_ticks")
             if now_tick - msg.tick > self.max_age_ticks:
-                return _REJECT["stale"]
+                return _STALE_RESYNCED if resynced else _REJECT["stale"]
         if self.max_age_ns is not None:
             if now_ns is None:
                 raise ValueError("now_ns: required by max_age_ns")
             if now_ns - msg.stamp_ns > self.max_age_ns:
-                return _REJECT["stale"]
+                return _STALE_RESYNCED if resynced else _REJECT["stale"]
         self.accepted += 1
-        return ACCEPTED
+        return RESYNCED if resynced else ACCEPTED
 
-    def _check_seq(self, msg: MessageBase) -> FilterResult | None:
-        seq, last = msg.seq, self.last_seq
-        if seq > last:
-            if msg.stamp_ns < self.last_stamp_ns:  # newer seq, older stamp: a past incarnation
-                return _REJECT["out_of_order"]
-            return None
-        if self.accept_restarts and msg.stamp_ns > self.last_stamp_ns:
-            self.restarts += 1
-            self.last_seq = 0
-            self._seen = 0
-            return None
-        back = last - seq
-        if back < self.replay_window and (self._seen >> back) & 1:
+    def _continuous(self, msg: MessageBase, seq: int, stamp_ns: int) -> bool:
+        return (0 < msg.seq - seq <= self.max_seq_gap
+                and 0 <= msg.stamp_ns - stamp_ns <= self.max_stamp_gap_ns)
+
+    def _discontinuous(self, msg: MessageBase) -> FilterResult | None:
+        """A message not continuous with the current track: its rejection, or None when it
+        confirms the candidate (the filter has then switched to it)."""
+        seq, stamp = msg.seq, msg.stamp_ns
+        if 0 <= self.last_seq - seq < self.replay_window and (
+                self._ring[seq % self.replay_window] == (seq, stamp)):
             return _REJECT["duplicate"]
-        return _REJECT["out_of_order"]
+        eligible = stamp >= self.last_stamp_ns - self.max_stamp_gap_ns or (
+            self._left_stamp_ns is not None and stamp > self._left_stamp_ns)
+        if not (self.accept_restarts and eligible):
+            return _REJECT["out_of_order"]
+        cand = self._cand
+        if cand is not None and self._continuous(msg, cand[0], cand[1]):
+            count = cand[2] + 1
+        else:
+            count = 1
+        if count < self.confirm_messages:
+            self._cand = (seq, stamp, count)
+            return _REJECT["out_of_order"]
+        # Confirmed: switch tracks. The replay window starts afresh with this message.
+        self.resyncs += 1
+        self._left_stamp_ns = self.last_stamp_ns
+        self._cand = None
+        self.last_seq = 0
+        self._ring = [None] * self.replay_window
+        return None
 
     def _remember(self, msg: MessageBase) -> None:
-        """Record ``msg`` as the newest seen (also when it is then rejected as stale)."""
-        shift = msg.seq - self.last_seq
-        if shift >= self.replay_window:
-            self._seen = 1
-        else:
-            self._seen = ((self._seen << shift) | 1) & self._window_mask
+        """Record ``msg`` as the newest of the current track (also when it is then rejected
+        as stale)."""
+        self._ring[msg.seq % self.replay_window] = (msg.seq, msg.stamp_ns)
         self.last_seq = msg.seq
         self.last_stamp_ns = msg.stamp_ns
         if self.sender_id is None:
