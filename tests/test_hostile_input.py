@@ -136,3 +136,19 @@ def test_non_finite_and_non_unit_values_never_reach_the_mailbox():
     snap = counters.snapshot()
     assert snap["undecodable"] == 3
     assert snap["non_finite"] == 2 and snap["out_of_range"] == 1
+
+
+# ------------------------------------------- forged seq/stamp ("Hostile input, round two")
+
+def test_inbox_logs_and_counts_a_resync(caplog):
+    pub = _publisher()
+    inbox, counters = _inbox("pose")
+    for tick in range(20):
+        inbox(encode(_valid("pose", pub, tick)))
+    restarted = _publisher()  # a new incarnation: seq from 1 again
+    with caplog.at_level("WARNING", logger="services.procs.runtime"):
+        for tick in range(20, 30):
+            inbox(encode(_valid("pose", restarted, tick)))
+    assert [m.seq for _, m, _ in inbox.box.drain()] == [*range(1, 21), *range(5, 11)]
+    assert counters.resyncs == 1 and counters["out_of_order"] == 4
+    assert "PeerPose from cell0/master: stream resynchronised" in caplog.text

@@ -47,8 +47,14 @@ class Inbox:
 
     def __init__(self, expected_type, counters: RejectionCounters, fifo: bool,
                  expected_sender: str | None = None, maxlen: int = 256, channel=None,
-                 source: PolledSubscription | None = None) -> None:
+                 source: PolledSubscription | None = None, stream: str | None = None) -> None:
         self.filter = StreamFilter(expected_type=expected_type, expected_sender=expected_sender)
+        self.stream = stream or f"{getattr(expected_type, '__name__', expected_type)} from " \
+                                f"{expected_sender or 'any sender'}"
+        self._on_resync = lambda msg: log.warning(
+            "%s: stream resynchronised to a new track at seq %d (a restarted sender, the end "
+            "of an outage, or a forged burst); %d so far", self.stream, msg.seq,
+            self.filter.resyncs)
         self.counters = counters
         self.box = FifoMailbox(maxlen) if fifo else LatestMailbox()
         self._lock = threading.Lock()
@@ -65,7 +71,7 @@ class Inbox:
 
     def deliver(self, payload: bytes, extra_ticks: int = 0) -> None:
         with self._lock:
-            msg = receive(payload, self.filter, self.counters)
+            msg = receive(payload, self.filter, self.counters, on_resync=self._on_resync)
         if msg is not None:
             self.box.put((time.monotonic_ns(), msg, extra_ticks))
 
