@@ -108,10 +108,12 @@ class ArmHardware(ABC):
         Raises ``ValueError`` naming ``tau`` if it is not a finite (dof,) array. Entries of
         unactuated joints are set to zero, the rest clipped to ±:attr:`effort_limit_nm`.
         """
-        tau = as_array("tau", tau, (self.dof,))
+        if not (type(tau) is np.ndarray and tau.dtype == np.float64
+                and tau.shape == (self.dof,) and np.isfinite(tau).all()):
+            tau = as_array("tau", tau, (self.dof,))  # names ``tau`` in the error
         tau = np.where(self.actuated, tau, 0.0)
         limit = self.effort_limit_nm
-        clipped = np.clip(tau, -limit, limit)
+        clipped = np.minimum(np.maximum(tau, -limit), limit)  # np.clip, without its wrapper
         if (clipped != tau).any():
             self._clipped_ticks += 1
         self._tau_cmd = clipped
