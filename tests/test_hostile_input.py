@@ -10,6 +10,7 @@ from __future__ import annotations
 import zlib
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -152,3 +153,110 @@ def test_inbox_logs_and_counts_a_resync(caplog):
     assert [m.seq for _, m, _ in inbox.box.drain()] == [*range(1, 21), *range(5, 11)]
     assert counters.resyncs == 1 and counters["out_of_order"] == 4
     assert "PeerPose from cell0/master: stream resynchronised" in caplog.text
+
+
+# --------------------------------- forged headers injected into a running cell (real processes)
+
+#: The forged headers of "Hostile input, round two", from the newest live (seq, stamp_ns)
+#: seen on the stream: a stamp 1 s / 1 min / 50 min ahead (with seq 1 or seq + 1), a seq
+#: jump to 2**63 or by 10**6, a seq reset with a current or an older stamp.
+_MIN = 60 * 10**9
+FORGED_HEADERS = {
+    "stamp +1 s, seq 1": lambda seq, stamp: (1, stamp + 10**9),
+    "stamp +1 min, seq 1": lambda seq, stamp: (1, stamp + _MIN),
+    "stamp +50 min, seq 1": lambda seq, stamp: (1, stamp + 50 * _MIN),
+    "stamp +1 s, seq + 1": lambda seq, stamp: (seq + 1, stamp + 10**9),
+    "stamp +1 min, seq + 1": lambda seq, stamp: (seq + 1, stamp + _MIN),
+    "stamp +50 min, seq + 1": lambda seq, stamp: (seq + 1, stamp + 50 * _MIN),
+    "seq 2**63": lambda seq, stamp: (2**63, stamp + 1),
+    "seq + 10**6": lambda seq, stamp: (seq + 10**6, stamp + 1),
+    "seq reset, current stamp": lambda seq, stamp: (1, stamp + 1),
+    "seq reset, older stamp": lambda seq, stamp: (1, stamp - 10**8),
+}
+#: Forged values: an arm that applied one of them would show it at once.
+_FAR = np.array([0.9, 0.3, 0.2])
+_TAU = 50.0
+#: Live messages of the stream between two forgeries (more than the 20-tick watchdog).
+_BETWEEN = 30
+
+
+def _inject(config, hub: str, stream: str, done: list, errors: list):
+    """The cell's ``control``: a Zenoh peer of the hub that watches ``stream`` and, once the
+    cell runs, forges one message of each kind from the newest live one (same sender, correct
+    CRC, forged seq/stamp and values), with ``_BETWEEN`` live messages between two."""
+    import threading as _threading
+
+    from services.transport import Transport, ZenohConfig
+    from teleop_core.messages import decode
+
+    side, name = stream.split("/", 1)
+
+    def control(procs, run):
+        cfg = config.transport.model_copy(update={"mode": "peer", "connect": [hub],
+                                                  "listen": []})
+        seen: list = []
+        arrived = _threading.Condition()
+
+        def on_live(payload: bytes) -> None:
+            with arrived:
+                seen.append(decode(bytes(payload)))
+                arrived.notify_all()
+
+        try:
+            with Transport(ZenohConfig.model_validate(cfg.model_dump())) as transport:
+                transport.subscribe(transport.key(side, name), on_live)
+                pub = transport.publisher(transport.key(side, name))
+                for kind, forge in FORGED_HEADERS.items():
+                    with arrived:
+                        n = len(seen)
+                        if not arrived.wait_for(lambda n=n: len(seen) >= n + _BETWEEN, 60):
+                            errors.append(f"{stream}: no live messages before {kind!r}")
+                            return
+                        newest = max(seen, key=lambda m: m.seq)
+                    seq, stamp = forge(newest.seq, newest.stamp_ns)
+                    values = ({"position_m": _FAR} if name == "pose"
+                              else {"tau": np.full_like(newest.tau, _TAU)})
+                    forged = newest.model_copy(update={"seq": seq, "stamp_ns": stamp, **values})
+                    pub.put(encode(forged))
+                    done.append(kind)
+                with arrived:  # the stream goes on after the last forgery
+                    n = len(seen)
+                    arrived.wait_for(lambda: len(seen) >= n + _BETWEEN, 60)
+        except Exception as exc:  # reported by the test, not lost in a thread
+            errors.append(f"{stream}: {exc!r}")
+
+    return control
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize(("stream", "receiver"), [("master/pose", "slave"),
+                                                  ("slave/hw/torque_cmd", "slave-hw")])
+def test_forged_headers_in_a_running_cell_change_nothing(stream, receiver, monkeypatch):
+    """Each forged header of the issue, injected once into a lockstep run: it is rejected
+    (counted), the stream goes on (no HOLD/FADE: the run's transitions are the reference's),
+    no forged value reaches an arm (the records equal the reference bit for bit), the run
+    completes."""
+    import uuid
+
+    from services import orchestrator
+    from services.config import load_config
+    from services.local import run_reference
+
+    ticks = 1200
+    config = load_config(overrides={"transport.prefix": f"test-{uuid.uuid4().hex[:10]}",
+                                    "run.max_ticks": ticks})
+    port = orchestrator.free_port()
+    monkeypatch.setattr(orchestrator, "free_port", lambda: port)  # to reach the hub
+    done, errors = [], []
+    run = orchestrator.run_cell(
+        config, control=_inject(config, f"tcp/127.0.0.1:{port}", stream, done, errors))
+    assert errors == [], errors
+    assert done == list(FORGED_HEADERS), f"only {done} injected before the run ended"
+    assert run.ok, (run.exit_codes, {k: v[-5:] for k, v in run.logs.items()})
+    rejected = run.finals[receiver]["rejected"]
+    assert rejected["out_of_order"] + rejected["duplicate"] == len(FORGED_HEADERS), rejected
+    reference = run_reference(config).records
+    assert run.records.equal(reference) == []
+    assert [vars(t) for t in run.records.transitions] == [
+        vars(t) for t in reference.transitions]
+    assert not any("resynchronised" in line for line in run.logs[receiver])

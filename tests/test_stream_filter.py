@@ -225,6 +225,7 @@ def test_receive_never_raises_on_garbage(buf):
 
 # ----------------------------------------------------- continuity and confirmation (forgeries)
 
+CONFIRM = 5
 LAST = 1000  # the live stream's last seq before a forgery; its stamp is T0 + LAST ms
 LAST_NS = T0 + MS * LAST
 MIN = 60 * 1000 * MS
@@ -283,17 +284,18 @@ def test_a_forged_burst_shorter_than_the_confirmation_changes_nothing(kind):
     assert f.resyncs == 0
 
 
+@pytest.mark.parametrize("burst", [CONFIRM, 20, 200])
 @pytest.mark.parametrize("kind", sorted(FORGERIES))
-def test_a_confirmed_forged_burst_is_taken_back_by_the_live_stream(kind):
+def test_a_confirmed_forged_burst_is_taken_back_by_the_live_stream(kind, burst):
     """A burst of confirm_messages forged messages between two live ones wins the stream; the
     live sender takes it back with its confirm_messages-th message (no permanent cut)."""
     f = live_filter()
     seq, stamp = FORGERIES[kind]
     if stamp < LAST_NS - f.max_stamp_gap_ns:
         pytest.skip("too old to start a candidate at all")
-    forged = [live(seq + i, stamp + i * MS) for i in range(f.confirm_messages)]
+    forged = [live(seq + i, stamp + i * MS) for i in range(burst)]
     got = [f.check(m).accepted for m in forged]
-    assert got == [False] * (f.confirm_messages - 1) + [True]
+    assert got == [False] * (f.confirm_messages - 1) + [True] * (burst - f.confirm_messages + 1)
     after = [f.check(live(s)) for s in range(LAST + 1, LAST + 41)]
     rejected = [not v for v in after]
     assert sum(rejected) <= f.confirm_messages - 1 and all(after[f.confirm_messages - 1:])
