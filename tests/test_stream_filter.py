@@ -351,7 +351,8 @@ def test_ordinary_loss_reordering_duplicates_and_resends_stay_continuous():
         accepted += 1
     assert f.resyncs == 0 and f.accepted == accepted
     # reordering within the window: the late one is out_of_order, the stream goes on
-    assert f.check(live(s + 2, t + 2 * MS)) and f.check(live(s + 1, t + MS)).reason == "out_of_order"
+    assert f.check(live(s + 2, t + 2 * MS))
+    assert f.check(live(s + 1, t + MS)).reason == "out_of_order"
     assert f.check(live(s + 2, t + 2 * MS)).reason == "duplicate"
     assert f.check(live(s + 3, t + 3 * MS)) and f.resyncs == 0
 
@@ -370,8 +371,7 @@ def test_a_two_second_outage_is_resynchronised_after_confirm_messages():
         base = f.last_stamp_ns + 2000 * MS
         got = [f.check(live(first + i, base + i * MS)).accepted for i in range(20)]
         assert got == [False] * 4 + [True] * 16
-        LAST_SEEN = first + 19
-        assert f.last_seq == LAST_SEEN
+        assert f.last_seq == first + 19
     assert f.resyncs == 2
 
 
