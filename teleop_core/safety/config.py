@@ -20,9 +20,9 @@ class SafetyConfig(BaseModel):
     * ``stale_ticks``: a peer pose older than this is stale (the watchdog).
     * ``fade_ticks``: the master's coupling fades from its gain to 0 over this (FADE,
       CLUTCH), slowly at first (``g0 (1 − (n/fade_ticks)²)``). 100: a 60 ms stall in contact
-      (40 ticks of FADE) then keeps 84 % of the gain and the operator's handle moves 0.25 mm;
-      with the earlier linear fade over 50 it kept 20 % and the handle lurched 2.4-4 mm,
-      beyond any tolerance that still means "did not move" (docs/faults.md §6).
+      (40 ticks of FADE) then keeps 84 % of the gain and the pushing operator's handle moves
+      0.3-0.4 mm; with the earlier linear fade over 50 it kept 20 %, the handle moved 1.5 mm
+      by the stall's end and the push was lost to a re-index (docs/faults.md §6).
     * ``ramp_ticks``: the coupling ramps from 0 to full over this at an engagement; a resumed
       master's gain climbs back at the same rate.
     * ``confirm_ticks``: an engaged master fades if the slave has not engaged by then.
@@ -40,8 +40,8 @@ class SafetyConfig(BaseModel):
       mapping's step at re-engagement is this motion (plus the slave's drift in HOLD), so
       1 mm is the library's jump bound (``step_mm``), and 0.005 of δε̂ ≈ 0.6° is about 1 mm
       at 10 cm from the wrist. At most the engage tolerance, or the slave would refuse a
-      kept mapping. In contact a 30-60 ms stall moves the handle 0.25-0.3 mm (kept), in
-      free space the operator's motion is 12 mm (re-indexed), in the 500 ms blackout 3 cm.
+      kept mapping. In contact a 30-60 ms stall moves the handle 0.3-0.4 mm (kept), in free
+      space the operator moves it 10-13 mm (re-indexed), in the 500 ms blackout 3 cm.
     * ``hold_bandwidth_rad_per_s``, ``hold_damping_ratio``: the slave's hold is a joint
       impedance of bandwidth ω and damping ratio ζ scaled by the diagonal of its inertia
       matrix at the hold configuration (``K_i = ω² M_ii``, ``D_i = 2ζω M_ii``), so that the
