@@ -22,8 +22,8 @@ TOL = CFG.reindex_tolerance_m
 STILL = {"moved_m": 0.0, "moved_eps": 0.0}  # the master's pose did not move
 
 
-def start(side: str, cfg: SafetyConfig = CFG, peer=S.INIT) -> list:
-    """A machine and its first decisions until recover_ticks + 1 fresh ticks."""
+def start(side: str, cfg: SafetyConfig = CFG, peer=S.INIT) -> tuple:
+    """A machine and its decisions of the first recover_ticks + 1 fresh ticks."""
     machine = SafetyMachine(side, cfg)
     return machine, [machine.update(0, peer) for _ in range(cfg.recover_ticks + 1)]
 
@@ -60,11 +60,11 @@ def test_clutch_fades_out_then_reindexes_at_release():
 
 
 def test_the_first_engagement_waits_for_recover_ticks_fresh_poses_on_both_sides():
-    m, decisions = start("master")
+    _, decisions = start("master")
     changes = [(k, d.transition) for k, d in enumerate(decisions) if d.transition]
     assert changes == [(CFG.recover_ticks - 1, "INIT->ALIGNING"),
                        (CFG.recover_ticks, "ALIGNING->ENGAGED")]
-    s, decisions = start("slave", peer=S.ENGAGED)
+    _, decisions = start("slave", peer=S.ENGAGED)
     assert [d.state for d in decisions][CFG.recover_ticks - 2:] == [S.INIT, S.ENGAGED, S.ENGAGED]
 
 
