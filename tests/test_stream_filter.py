@@ -120,7 +120,8 @@ def test_a_restarted_sender_is_confirmed_but_a_replay_is_not():
     assert [v.resynced for v in got] == [False] * 4 + [True, False, False]
     assert got[0].reason == "out_of_order"
     assert f.resyncs == f.restarts == 1 and f.last_seq == 7
-    assert f.check(cmd(30)).reason == "out_of_order"  # first incarnation's stamp 30000: replay
+    assert f.check(cmd(30)).reason == "duplicate"  # first incarnation's copy, still in the ring
+    assert f.check(cmd(30, stamp_ns=30_500)).reason == "out_of_order"  # older stamp
     strict = StreamFilter(accept_restarts=False)
     assert strict.check(cmd(50))
     assert set(reasons(strict, restarted)) == {"out_of_order"}
@@ -136,8 +137,9 @@ def test_filter_configuration_is_checked():
 @settings(deadline=None, max_examples=200)
 @given(st.lists(st.integers(1, 40), max_size=80))
 def test_only_new_highest_seqs_pass(seqs):
-    """Whatever the arrival order, exactly the running maxima are accepted, once each."""
-    f = StreamFilter(replay_window=64)
+    """Whatever the arrival order, exactly the running maxima are accepted, once each (with
+    no confirmation of candidates: see the next test for rows of late messages)."""
+    f = StreamFilter(replay_window=64, confirm_messages=10**9)
     accepted, highest = [], 0
     for seq in seqs:
         verdict = f.check(cmd(seq))
@@ -148,6 +150,19 @@ def test_only_new_highest_seqs_pass(seqs):
         else:
             assert verdict.reason == ("duplicate" if seq in accepted else "out_of_order")
     assert f.accepted == len(accepted)
+
+
+def test_a_row_of_confirm_messages_late_messages_is_a_resync():
+    """A message that overtook confirm_messages others (stamps within MAX_STAMP_GAP_NS): the
+    late row is indistinguishable from the live stream coming back after a forged message
+    that looked continuous, so the filter switches to it; the stream then goes on."""
+    f = StreamFilter()
+    assert all(f.check(live(s)) for s in range(1, 11))
+    assert f.check(live(16))
+    got = [f.check(live(s)).accepted for s in range(11, 16)]
+    assert got == [False] * 4 + [True] and f.resyncs == 1
+    assert f.check(live(16)).reason == "duplicate"  # the ring still knows it
+    assert f.check(live(17)) and f.resyncs == 1
 
 
 # ----------------------------------------------------------------------------- counters
@@ -325,7 +340,8 @@ def test_a_restarted_sender_is_taken_over_after_confirm_messages():
         assert [v.accepted for v in got] == [False] * 4 + [True] * 25
         assert [v.resynced for v in got].count(True) == 1
     assert f.resyncs == 3
-    assert f.check(live(LAST, LAST_NS)).reason == "out_of_order"  # the old incarnation
+    assert f.check(live(LAST, LAST_NS)).reason == "duplicate"  # the old incarnation's copy
+    assert f.check(live(LAST - 1, LAST_NS)).reason == "out_of_order"  # old, no copy
 
 
 def test_a_restart_survives_one_forged_message_in_its_confirmation():
@@ -409,8 +425,9 @@ _U64 = 2**64 - 1
     dseq=st.one_of(st.integers(-2000, 10_000), st.integers(-(2**40), 2**63)),
     dstamp=st.one_of(st.integers(-2 * 10**9, 2 * 10**9), st.integers(-(2**60), 2**62)),
     lost=st.sets(st.integers(0, 120), max_size=30),
+    clock=st.booleans(),
 )
-def test_one_forged_message_in_a_live_stream(at, dseq, dstamp, lost):
+def test_one_forged_message_in_a_live_stream(at, dseq, dstamp, lost, clock):
     """Any single forged message interleaved into a live stream (with loss): it is accepted
     only if it is continuous with the live stream (indistinguishable from the sender) and then
     the live stream is never rejected for more than confirm_messages - 1 messages in a row;
@@ -424,10 +441,13 @@ def test_one_forged_message_in_a_live_stream(at, dseq, dstamp, lost):
             stamp = min(max(f.last_stamp_ns + dstamp, 0), _U64)
             continuous = (f.last_stamp_ns >= 0 and 0 < seq - f.last_seq <= f.max_seq_gap
                           and 0 <= stamp - f.last_stamp_ns <= f.max_stamp_gap_ns)
-            forged_accepted = f.check(live(seq, stamp)).accepted
+            # with the receiver's clock: the forgery arrives right after the last live message
+            rx = {"now_ns": f._last_rx_ns + 1000} if clock else {}
+            forged_accepted = f.check(live(seq, stamp), **rx).accepted
             if forged_accepted:
                 assert continuous
-        if f.check(m).accepted:
+        rx = {"now_ns": m.stamp_ns + 200_000} if clock else {}  # received 0.2 ms after sent
+        if f.check(m, **rx).accepted:
             run = 0
         else:
             run += 1
@@ -436,3 +456,20 @@ def test_one_forged_message_in_a_live_stream(at, dseq, dstamp, lost):
         assert worst <= f.confirm_messages - 1
     else:
         assert worst == 0
+
+
+def test_the_receivers_clock_keeps_a_paused_sender_continuous():
+    """Given now_ns, the stamp bound widens by the receiver's own time since the track's last
+    message: a sender starved for 2 s stays continuous, a stamp 1 s ahead arriving 1 ms after
+    the last message does not."""
+    f = StreamFilter()
+    for s in range(1, 101):
+        assert f.check(live(s), now_ns=live(s).stamp_ns + 10**5)
+    late = T0 + MS * 100 + 2000 * MS
+    assert f.check(live(101, late), now_ns=late + 10**5) and f.resyncs == 0
+    forged = live(102, late + 1000 * MS)
+    assert f.check(forged, now_ns=late + 10**5 + MS).reason == "out_of_order"
+    assert f.check(live(102, late + MS), now_ns=late + 2 * MS) and f.resyncs == 0
+    # without now_ns: the fixed bound only
+    g = StreamFilter()
+    assert g.check(live(100)) and not g.check(live(101, late))

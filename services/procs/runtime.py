@@ -70,8 +70,9 @@ class Inbox:
             self._channel(payload, self.deliver)
 
     def deliver(self, payload: bytes, extra_ticks: int = 0) -> None:
-        with self._lock:
-            msg = receive(payload, self.filter, self.counters, on_resync=self._on_resync)
+        with self._lock:  # now_ns: the filter's continuity bound allows for the time waited
+            msg = receive(payload, self.filter, self.counters, now_ns=time.monotonic_ns(),
+                          on_resync=self._on_resync)
         if msg is not None:
             self.box.put((time.monotonic_ns(), msg, extra_ticks))
 

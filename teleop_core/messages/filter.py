@@ -3,14 +3,20 @@
 A control loop wants the *latest* message of each stream and nothing older (DESIGN "One
 control tick": receivers drop stale, duplicated and out-of-order messages). One
 :class:`StreamFilter` per subscribed stream keeps the newest accepted ``seq`` and
-``stamp_ns`` (the *current track*) and the ``(seq, stamp_ns)`` of the messages it accepted
-among the ``replay_window`` sequence numbers up to it: a message with one of those seqs *and*
-the same stamp is a ``duplicate`` (a replayed or re-delivered copy), anything else older is
-merely late (``out_of_order``), or a candidate (below).
+``stamp_ns`` (the *current track*) and a ring of ``replay_window`` slots holding the
+``(seq, stamp_ns)`` of the last accepted message of each ``seq % replay_window``: a message
+whose ``(seq, stamp_ns)`` is in the ring is a ``duplicate`` (a replayed or re-delivered copy
+of one of the last ``replay_window`` seqs), anything else older is merely late
+(``out_of_order``), or a candidate (below).
 
 Continuity. A message is *continuous* with a track whose newest message has ``(seq, stamp)``
 when ``seq < msg.seq <= seq + max_seq_gap`` and ``stamp <= msg.stamp_ns <= stamp +
-max_stamp_gap_ns``. Only continuous messages are accepted at once. Ordinary loss, jitter,
+max_stamp_gap_ns + waited``, where ``waited`` is how long the receiver's own clock advanced
+since it took that newest message (``now_ns`` given to :meth:`~StreamFilter.check` both
+times; 0 otherwise). A sender's stamps cannot run ahead of the time that passed: a paused or
+starved sender stays continuous, a stamp forged far ahead of the last message does not
+(only the clocks' rates are compared, so this holds across hosts too). Only continuous
+messages are accepted at once. Ordinary loss, jitter,
 the lockstep re-sends (every 50 ms, each with a fresh seq) and the site clock's announces
 (every 100 ms) stay continuous; a forged stamp 1 s ahead, a seq jump of more than
 ``max_seq_gap`` (to 2**63) or a seq reset are not.
@@ -37,8 +43,8 @@ wins back a stream that a forged burst had taken over with stamps from the futur
 messages are ``out_of_order`` (or ``duplicate``): a replay older than ``max_stamp_gap_ns``
 is never accepted, a replay of a more recent capture only as a burst of at least
 ``confirm_messages`` messages with none of the live stream in between, and the live stream
-then takes the stream back. A sender whose monotonic clock went backwards (a rebooted
-machine) is only accepted again after ``reset()``.
+then takes the stream back. A sender whose monotonic clock went back by more than that (a
+rebooted machine) is only accepted again after ``reset()``.
 
 A rejected message never changes the current track or the replay window (a candidate is
 only remembered as a candidate). The exception is ``stale``: a continuous (or confirming)
@@ -167,12 +173,14 @@ class StreamFilter:
         self._ring: list[tuple[int, int] | None] = [None] * self.replay_window
         #: Stamp of the track the filter last switched away from (None: never switched).
         self._left_stamp_ns: int | None = None
-        self._cand: tuple[int, int, int] | None = None  # (seq, stamp_ns, messages so far)
+        self._last_rx_ns: int | None = None  # the receiver's clock at the newest accepted
+        #: (seq, stamp_ns, messages so far, the receiver's clock at its newest) or None
+        self._cand: tuple[int, int, int, int | None] | None = None
 
     @property
     def candidate(self) -> tuple[int, int, int] | None:
         """The candidate track: ``(newest seq, newest stamp_ns, messages)``, or None."""
-        return self._cand
+        return None if self._cand is None else self._cand[:3]
 
     def check(
         self, msg: MessageBase, now_tick: int | None = None, now_ns: int | None = None
@@ -181,19 +189,25 @@ class StreamFilter:
 
         ``now_tick`` is required when ``max_age_ticks`` is set, ``now_ns`` (the receiver's
         ``time.monotonic_ns()``) when ``max_age_ns`` is set; missing ones raise ``ValueError``.
+        ``now_ns``, when given, also widens the continuity bound by the receiver's time since
+        the track's newest message (see the module docstring); staleness by ``now_ns`` is only
+        checked when ``max_age_ns`` is set.
         """
         if self.sender_id is not None and msg.sender_id != self.sender_id:
             return _REJECT["wrong_sender"]
+        if self._ring[msg.seq % self.replay_window] == (msg.seq, msg.stamp_ns):
+            return _REJECT["duplicate"]
         resynced = False
         if self.last_stamp_ns >= 0:  # a track exists
-            if self._continuous(msg, self.last_seq, self.last_stamp_ns):
+            if self._continuous(msg, self.last_seq, self.last_stamp_ns, self._last_rx_ns,
+                                now_ns):
                 self._cand = None
             else:
-                verdict = self._discontinuous(msg)
+                verdict = self._discontinuous(msg, now_ns)
                 if verdict is not None:
                     return verdict
                 resynced = True
-        self._remember(msg)
+        self._remember(msg, now_ns)
         if self.max_age_ticks is not None:
             if now_tick is None:
                 raise ValueError("now_tick: required by max_age_ticks")
@@ -207,42 +221,41 @@ class StreamFilter:
         self.accepted += 1
         return RESYNCED if resynced else ACCEPTED
 
-    def _continuous(self, msg: MessageBase, seq: int, stamp_ns: int) -> bool:
-        return (0 < msg.seq - seq <= self.max_seq_gap
-                and 0 <= msg.stamp_ns - stamp_ns <= self.max_stamp_gap_ns)
+    def _continuous(self, msg: MessageBase, seq: int, stamp_ns: int, rx_ns: int | None,
+                    now_ns: int | None) -> bool:
+        gap = self.max_stamp_gap_ns
+        if rx_ns is not None and now_ns is not None and now_ns > rx_ns:
+            gap += now_ns - rx_ns  # the receiver waited that long too: a paused sender
+        return 0 < msg.seq - seq <= self.max_seq_gap and 0 <= msg.stamp_ns - stamp_ns <= gap
 
-    def _discontinuous(self, msg: MessageBase) -> FilterResult | None:
+    def _discontinuous(self, msg: MessageBase, now_ns: int | None) -> FilterResult | None:
         """A message not continuous with the current track: its rejection, or None when it
         confirms the candidate (the filter has then switched to it)."""
         seq, stamp = msg.seq, msg.stamp_ns
-        if 0 <= self.last_seq - seq < self.replay_window and (
-                self._ring[seq % self.replay_window] == (seq, stamp)):
-            return _REJECT["duplicate"]
         eligible = stamp >= self.last_stamp_ns - self.max_stamp_gap_ns or (
             self._left_stamp_ns is not None and stamp > self._left_stamp_ns)
         if not (self.accept_restarts and eligible):
             return _REJECT["out_of_order"]
         cand = self._cand
-        if cand is not None and self._continuous(msg, cand[0], cand[1]):
+        if cand is not None and self._continuous(msg, cand[0], cand[1], cand[3], now_ns):
             count = cand[2] + 1
         else:
             count = 1
         if count < self.confirm_messages:
-            self._cand = (seq, stamp, count)
+            self._cand = (seq, stamp, count, now_ns)
             return _REJECT["out_of_order"]
-        # Confirmed: switch tracks. The replay window starts afresh with this message.
+        # Confirmed: switch tracks. The ring keeps the copies it knows (exact seq and stamp).
         self.resyncs += 1
         self._left_stamp_ns = self.last_stamp_ns
         self._cand = None
-        self.last_seq = 0
-        self._ring = [None] * self.replay_window
         return None
 
-    def _remember(self, msg: MessageBase) -> None:
+    def _remember(self, msg: MessageBase, now_ns: int | None) -> None:
         """Record ``msg`` as the newest of the current track (also when it is then rejected
         as stale)."""
         self._ring[msg.seq % self.replay_window] = (msg.seq, msg.stamp_ns)
         self.last_seq = msg.seq
         self.last_stamp_ns = msg.stamp_ns
+        self._last_rx_ns = now_ns
         if self.sender_id is None:
             self.sender_id = msg.sender_id
