@@ -218,7 +218,8 @@ def main(config, name: str) -> int:
     finally:
         if hold is not None:
             hold.close()
-        rt.close({"loop": stats.summary(), "rejected": rt.counters.snapshot()})
+        rt.close({"loop": stats.summary(), "rejected": rt.counters.snapshot(),
+                  "resyncs": rt.counters.resyncs})
     return 0
 
 

@@ -207,7 +207,8 @@ def main(config, name: str) -> int:
         else:
             timeline = _run_realtime(rt, arm, joint_pub, inbox, stats, clock)
     finally:
-        final = {"loop": {**stats.summary(), **timeline}, "rejected": rt.counters.snapshot()}
+        final = {"loop": {**stats.summary(), **timeline}, "rejected": rt.counters.snapshot(),
+                 "resyncs": rt.counters.resyncs}
         rt.close(final)
         arm.node.arm.close()
     return 0

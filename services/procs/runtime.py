@@ -209,12 +209,13 @@ class ServiceRuntime:
             # Lockstep keeps the callback inboxes: its speed is not a deadline, and one
             # lockstep run through three routers (tests/test_netns.py) stalled once with
             # polled ones, not understood yet (docs/performance.md, "what changed").
-            inbox = Inbox(expected_type, self.counters, fifo, expected, channel=channel)
+            inbox = Inbox(expected_type, self.counters, fifo, expected, channel=channel,
+                          stream=f"{side}/{stream}")
             self.transport.subscribe(key, inbox)
             return inbox
         source = self.transport.subscribe_polled(key)
         inbox = Inbox(expected_type, self.counters, fifo, expected, channel=channel,
-                      source=source)
+                      source=source, stream=f"{side}/{stream}")
         self._polled.append(inbox)
         if not self._waker.is_alive():
             self._waker.start()
