@@ -133,6 +133,21 @@ def test_the_mapping_is_kept_within_the_tolerance_and_reindexed_beyond(moved, ke
     else:
         assert changes == ["FADE->ALIGNING", "ALIGNING->ENGAGED"]
         assert [d.index for d in decisions if d.transition] == [False, True]
+        assert decisions[-1].index, "and follows the slave, which does not confirm here"
+
+
+def test_an_indexed_master_follows_the_slave_until_it_confirms_and_a_resumed_one_never():
+    m, decisions = start("master")
+    follow = [m.update(0, S.HOLD) for _ in range(5)]
+    assert decisions[-1].index and all(d.index for d in follow), "re-indexed every tick"
+    assert all(d.gain_scale == 0.0 for d in follow), "its ramp waits for the slave's"
+    d = m.update(0, S.ENGAGED)
+    assert not d.index and d.gain_scale == 1 / CFG.ramp_ticks, "confirmed: mapping stays"
+    assert not any(m.update(0, S.ENGAGED).index for _ in range(30))
+    fade(m, **STILL)
+    resumed = [m.update(0, S.HOLD, **STILL) for _ in range(CFG.recover_ticks + 5)]
+    assert [d.transition for d in resumed if d.transition] == ["FADE->ENGAGED"]
+    assert not any(d.index for d in resumed), "a kept mapping is never re-indexed"
 
 
 def test_an_engagement_the_slave_never_confirmed_is_not_resumed():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from services.nodes.samples import ControllerOutput, PoseSample
@@ -29,7 +31,9 @@ class MasterControlNode:
         self.controller = controller
         self.safety = safety
         self._own = None  # this side's mapped pose of the last tick
-        self._anchor = None  # ... of the last ENGAGED tick
+        # ... of the last stale_ticks + 2 ENGAGED ticks: the oldest is where the master was
+        # when the slave may have received its last pose before an outage
+        self._engaged = deque(maxlen=safety.config.stale_ticks + 2)
 
     def step(self, tick: int, q, qd, peer: PoseSample | None, clutch: bool = False
              ) -> ControllerOutput:
@@ -37,8 +41,9 @@ class MasterControlNode:
         coupling fades out, the slave holds; at release the mapping is re-indexed)."""
         age = None if peer is None else tick - peer.tick
         moved = (np.inf, np.inf)
-        if self.safety.state != SafetyState.ENGAGED and self._anchor is not None:
-            moved = pose_distance(self._anchor.position_m, self._anchor.eps,
+        if self.safety.state != SafetyState.ENGAGED and self._engaged:
+            anchor = self._engaged[0]
+            moved = pose_distance(anchor.position_m, anchor.eps,
                                   self._own.position_m, self._own.eps)
         decision = self.safety.update(age, None if peer is None else peer.state,
                                       clutch=clutch, moved_m=moved[0], moved_eps=moved[1])
@@ -52,7 +57,9 @@ class MasterControlNode:
         )
         self._own = ctl.own
         if decision.state == SafetyState.ENGAGED:
-            self._anchor = ctl.own
+            if decision.index:
+                self._engaged.clear()  # another mapping: earlier poses mean nothing
+            self._engaged.append(ctl.own)
         echo = -1 if peer is None else peer.tick
         energy = 0.0 if ctl.passivity is None else ctl.passivity.energy_in_j
         out = PoseSample(tick, ctl.own, _ZERO6, decision.state, echo, energy)

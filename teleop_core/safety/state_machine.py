@@ -42,7 +42,12 @@ in free space zero (a tracking lag at the HOLD is not a push to bring back).
 
 ESTOP is entered from any state on request and latched until :meth:`clear_estop`.
 The master re-indexes its workspace mapping onto the slave's pose whenever it leaves
-ALIGNING (the ``index`` flag), so that the slave never jumps at (re-)engagement.
+ALIGNING (the ``index`` flag), so that the slave never jumps at (re-)engagement, and goes on
+re-indexing every tick until the slave confirms that engagement: until then its coupling
+has nothing to reflect (the held slave does not follow it), and the slave, whenever it
+hears the master again — after a one-way burst of lost poses too — finds it mapped onto its
+own pose (``burst_loss``: every re-engagement within 0.16 mm, where the single index left
+up to 3.9 mm of the operator's motion and pulled the hand toward the held slave).
 """
 
 from __future__ import annotations
@@ -77,7 +82,7 @@ class SafetyMachine:
         self.config = config or SafetyConfig()
         self.state = SafetyState.INIT
         self._scale = 0.0
-        self._ramp_from = 0.0
+        self._ramp_from, self._ramp_n = 0.0, 0
         self._since = 0
         self._fresh_run = 0
         self._confirmed, self._resumed = False, False
@@ -142,7 +147,7 @@ class SafetyMachine:
 
     def _engage(self, ramp_from: float, resumed: bool = False) -> None:
         self._go(SafetyState.ENGAGED)
-        self._ramp_from, self._resumed = ramp_from, resumed
+        self._ramp_from, self._resumed, self._ramp_n = ramp_from, resumed, 0
         self._confirmed = False
 
     def _master(self, fresh: bool, recovered: bool, peer_state, engage_request: bool,
@@ -177,6 +182,8 @@ class SafetyMachine:
                 self._kept = self._kept and not unconfirmed  # a slave that never came back
             elif clutch:
                 self._go(SafetyState.CLUTCH)
+            else:  # indexed, not confirmed yet: follow the held slave (see the docstring)
+                return not self._confirmed and not self._resumed
         return False
 
     def _slave(self, fresh: bool, recovered: bool, peer_state, error, held_error) -> None:
@@ -198,7 +205,9 @@ class SafetyMachine:
         """The coupling's gain scale this tick, continuous across every transition.
 
         ENGAGED: ``min(1, g0 + n/ramp_ticks)`` n ticks after engaging, g0 = 0 after an index,
-        the gain of the last FADE tick after a resume. FADE and CLUTCH are piecewise, each
+        the gain of the last FADE tick after a resume; an indexed master counts n from the
+        slave's confirmation, so that both ramps run together (when the master's led, the
+        partly held slave dragged the operator's hand, 5.0 N at the end of ``burst_loss``). FADE and CLUTCH are piecewise, each
         piece starting from the gain g0 it takes over, n ticks into it:
 
         * while the mapping may be kept, down ``g0 (1 − (n/fade_ticks)²)``: a fade that
@@ -212,7 +221,9 @@ class SafetyMachine:
         """
         cfg = self.config
         if self.state == SafetyState.ENGAGED:
-            return min(1.0, self._ramp_from + self._since / cfg.ramp_ticks)
+            if self.side == "slave" or self._confirmed or self._resumed:
+                self._ramp_n += 1  # an indexed master waits for the slave to ramp with it
+            return min(1.0, self._ramp_from + self._ramp_n / cfg.ramp_ticks)
         if self.state not in (SafetyState.FADE, SafetyState.CLUTCH):
             return 0.0
         kind = "out"
