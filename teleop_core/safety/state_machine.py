@@ -207,8 +207,9 @@ class SafetyMachine:
         ENGAGED: ``min(1, g0 + n/ramp_ticks)`` n ticks after engaging, g0 = 0 after an index,
         the gain of the last FADE tick after a resume; an indexed master counts n from the
         slave's confirmation, so that both ramps run together (when the master's led, the
-        partly held slave dragged the operator's hand, 5.0 N at the end of ``burst_loss``). FADE and CLUTCH are piecewise, each
-        piece starting from the gain g0 it takes over, n ticks into it:
+        partly held slave dragged the operator's hand, 5.0 N at the end of ``burst_loss``).
+        FADE and CLUTCH are piecewise, each piece starting from the gain g0 it takes over,
+        n ticks into it:
 
         * while the mapping may be kept, down ``g0 (1 − (n/fade_ticks)²)``: a fade that
           starts slowly and keeps most of the force through a short outage (84 % after 40
