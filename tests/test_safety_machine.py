@@ -126,14 +126,18 @@ def test_recovery_waits_for_consecutive_fresh_ticks():
 def test_the_mapping_is_kept_within_the_tolerance_and_reindexed_beyond(moved, kept):
     m = master_engaged()
     fade(m, **moved)
-    decisions = [m.update(0, S.HOLD, **moved) for _ in range(CFG.recover_ticks + 20)]
+    decisions = []
+    for _ in range(CFG.recover_ticks + 20):  # the slave engages once the master does
+        engaged = any(d.state == S.ENGAGED for d in decisions[-1:])
+        decisions.append(m.update(0, S.ENGAGED if engaged else S.HOLD, **moved))
     changes = [d.transition for d in decisions if d.transition]
     if kept:
         assert changes == ["FADE->ENGAGED"] and not any(d.index for d in decisions)
     else:
         assert changes == ["FADE->ALIGNING", "ALIGNING->ENGAGED"]
         assert [d.index for d in decisions if d.transition] == [False, True]
-        assert decisions[-1].index, "and follows the slave, which does not confirm here"
+        assert decisions[-1].index is False, "followed the slave until it confirmed"
+        assert any(d.index for d in decisions[-22:-1] if d.state == S.ENGAGED)
 
 
 def test_an_indexed_master_follows_the_slave_until_it_confirms_and_a_resumed_one_never():
@@ -148,6 +152,18 @@ def test_an_indexed_master_follows_the_slave_until_it_confirms_and_a_resumed_one
     resumed = [m.update(0, S.HOLD, **STILL) for _ in range(CFG.recover_ticks + 5)]
     assert [d.transition for d in resumed if d.transition] == ["FADE->ENGAGED"]
     assert not any(d.index for d in resumed), "a kept mapping is never re-indexed"
+
+
+def test_a_resumed_master_the_slave_does_not_confirm_fades_and_reindexes():
+    m = master_engaged()
+    fade(m, **STILL)
+    decisions = [m.update(0, S.HOLD, **STILL) for _ in range(50)]  # the slave never hears
+    changes = [d.transition for d in decisions if d.transition]
+    assert changes == ["FADE->ENGAGED", "ENGAGED->FADE", "FADE->ALIGNING", "ALIGNING->ENGAGED"]
+    resumed = [d.transition for d in decisions].index("FADE->ENGAGED")
+    faded = [d.transition for d in decisions].index("ENGAGED->FADE")
+    assert faded - resumed == CFG.stale_ticks + CFG.recover_ticks + 1
+    assert decisions[-1].index and decisions[-1].gain_scale == 0.0, "following, no pull"
 
 
 def test_an_engagement_the_slave_never_confirmed_is_not_resumed():

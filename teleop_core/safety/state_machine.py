@@ -110,8 +110,8 @@ class SafetyMachine:
         held_error_eps: float = math.inf,
     ) -> SafetyDecision:
         """One tick. ``clutch`` (master only): the operator holds the clutch button.
-        ``moved_*`` (master): how far its mapped pose moved since it left ENGAGED (unknown:
-        re-index). ``held_error_*`` (slave): |e − e_eq|, e_eq the error its contact held
+        ``moved_*`` (master): how far its mapped pose moved since the slave may last have
+        heard it (unknown: re-index). ``held_error_*`` (slave): |e − e_eq|, e_eq the error its contact held
         when it left ENGAGED (unknown: only |e| counts)."""
         fresh = peer_age_ticks is not None and peer_age_ticks <= self.config.stale_ticks
         self._fresh_run = min(self._fresh_run + 1, self.config.recover_ticks) if fresh else 0
@@ -176,7 +176,10 @@ class SafetyMachine:
             if peer_state == SafetyState.ENGAGED:
                 self._confirmed = True
             dropped = self._confirmed and peer_state != SafetyState.ENGAGED
-            unconfirmed = not self._confirmed and self._since > cfg.confirm_ticks
+            # A resumed master's slave is due within a watchdog and a recovery: one that
+            # does not hear it (a one-way outage) must not hold the hand at the old push.
+            wait = cfg.stale_ticks + cfg.recover_ticks if self._resumed else cfg.confirm_ticks
+            unconfirmed = not self._confirmed and self._since > wait
             if not fresh or dropped or unconfirmed:
                 self._go(SafetyState.FADE)
                 self._kept = self._kept and not unconfirmed  # a slave that never came back
