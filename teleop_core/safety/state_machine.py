@@ -111,8 +111,8 @@ class SafetyMachine:
     ) -> SafetyDecision:
         """One tick. ``clutch`` (master only): the operator holds the clutch button.
         ``moved_*`` (master): how far its mapped pose moved since the slave may last have
-        heard it (unknown: re-index). ``held_error_*`` (slave): |e − e_eq|, e_eq the error its contact held
-        when it left ENGAGED (unknown: only |e| counts)."""
+        heard it (unknown: re-index). ``held_error_*`` (slave): |e − e_eq|, e_eq the error
+        its contact held when it left ENGAGED (unknown: only |e| counts)."""
         fresh = peer_age_ticks is not None and peer_age_ticks <= self.config.stale_ticks
         self._fresh_run = min(self._fresh_run + 1, self.config.recover_ticks) if fresh else 0
         recovered = self._fresh_run >= self.config.recover_ticks
