@@ -33,22 +33,24 @@ class _Compiled:
 
     def _setup(self) -> None:
         m = self.model
-        self._fixed = np.ascontiguousarray(m._fixed, dtype=float)
-        self._offsets = np.ascontiguousarray(m._offsets, dtype=float)
-        self._T_ft = np.ascontiguousarray(m.T_flange_tool, dtype=float)
+        self._fixed = np.array(m._fixed, dtype=float)
+        self._offsets = np.array(m._offsets, dtype=float)
+        self._T_ft = np.array(m.T_flange_tool, dtype=float)
         self._limits = (self._wrench_limit.max_force_n, self._wrench_limit.max_torque_nm,
-                        np.ascontiguousarray(self._velocity_limit.limit_rad_per_s, dtype=float),
+                        np.array(self._velocity_limit.limit_rad_per_s, dtype=float),
                         float(self._velocity_limit.damping_nm_s_per_rad),
-                        np.ascontiguousarray(self._actuated, dtype=float),
-                        np.ascontiguousarray(self._torque_limit.limit_nm, dtype=float))
-        self._kp = np.ascontiguousarray(self.kp, dtype=float)
-        self._kv = np.ascontiguousarray(self.kv, dtype=float)
+                        np.array(self._actuated, dtype=float),
+                        np.array(self._torque_limit.limit_nm, dtype=float))
+        self._kp = np.array(self.kp, dtype=float)
+        self._kv = np.array(self.kv, dtype=float)
 
     def _mapping_args(self) -> tuple:
+        """The mapping as the kernel takes it: writable C float64 copies (a read-only or
+        strided array would make numba compile another specialisation)."""
         mp = self.mapping
-        return (float(mp.scale), np.ascontiguousarray(mp.R_slave_master, dtype=float),
-                bool(mp._unrotated), np.ascontiguousarray(mp.p_offset_m, dtype=float),
-                np.ascontiguousarray(mp.R_align, dtype=float))
+        return (float(mp.scale), np.array(mp.R_slave_master, dtype=float),
+                bool(mp._unrotated), np.array(mp.p_offset_m, dtype=float),
+                np.array(mp.R_align, dtype=float))
 
     def _kernel_applies(self) -> bool:
         return (self.passivity is None and self.zones is None
@@ -99,8 +101,8 @@ class CompiledMasterController(_Compiled, MasterController):
         pre = self.preload
         n = self.model.dof
         self._preload = (pre is not None,
-                         np.ascontiguousarray(pre._inv_t if pre is not None else np.zeros(n)),
-                         np.ascontiguousarray(pre._p if pre is not None else np.zeros(n)))
+                         np.array(pre._inv_t if pre is not None else np.zeros(n), dtype=float),
+                         np.array(pre._p if pre is not None else np.zeros(n), dtype=float))
 
     def step(self, q, qd, peer: PoseTwist | None, gain_scale: float = 1.0,
              peer_energy_j: float = 0.0, peer_wrench=None) -> ControlTick:
@@ -124,9 +126,8 @@ class CompiledSlaveController(_Compiled, SlaveController):
         k = self.model.elbow_joint
         has_elbow = k is not None and self.elbow_target_m is not None
         self._elbow = (k if has_elbow else -1,
-                       np.ascontiguousarray(self.elbow_target_m if has_elbow else np.zeros(3),
-                                            dtype=float),
-                       np.ascontiguousarray(self.k_elb, dtype=float) * np.ones(3),
+                       np.array(self.elbow_target_m if has_elbow else np.zeros(3), dtype=float),
+                       np.array(self.k_elb, dtype=float) * np.ones(3),
                        float(self.k_damp))
 
     def step(self, q, qd, peer: PoseTwist | None, tau_grav=None, gain_scale: float = 1.0,

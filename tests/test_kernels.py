@@ -163,14 +163,16 @@ def test_one_compiled_specialization_serves_decoded_read_only_arrays():
     compile a second specialization for them at the first tick of a loop."""
     from teleop_kernels import tick as K
 
+    MASTER.warm_up()
+    SLAVE.warm_up()
+    before = (len(K.master_tick.signatures), len(K.slave_tick.signatures))
     q = np.frombuffer(_q(MASTER.model, [0.5] * 6).tobytes())  # read-only, like a decode
     assert not q.flags.writeable
     MASTER.step(q, np.frombuffer(np.zeros(6).tobytes()), None)
     qs = np.frombuffer(_q(SLAVE.model, [0.5] * 7).tobytes())
     SLAVE.step(qs, np.frombuffer(np.zeros(7).tobytes()), None,
                np.frombuffer(np.zeros(7).tobytes()))
-    assert len(K.master_tick.signatures) == 1
-    assert len(K.slave_tick.signatures) == 1
+    assert (len(K.master_tick.signatures), len(K.slave_tick.signatures)) == before
 
 
 @settings(max_examples=60, deadline=None)
