@@ -56,5 +56,15 @@ def main(argv: list[str] | None = None) -> int:
     return run_service(args.name, config)
 
 
+def _exit_now(code: int) -> None:
+    """Leave without the interpreter's teardown: the service has flushed its telemetry and
+    closed its session; collecting the whole heap (numba's and pybullet's with it) took
+    ~0.5 s more, which a supervisor's stop bound pays."""
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    _exit_now(main())

@@ -41,7 +41,7 @@ RUN_BOUND_S = 6 * EVENT_TIMEOUT_S
 def _service_config(tmp: Path, name: str, endpoint: str, prefix: str, certs: Path) -> Path:
     config = {
         "cell": "cell0",
-        "run": {"clock": "sim", "max_ticks": TICKS, "lockstep_timeout_s": 3600},
+        "run": {"clock": "sim", "max_ticks": TICKS, "lockstep_timeout_s": 600},
         "recorder": {"sinks": {"rrd_path": str(tmp / "run.rrd")}},
         "transport": {
             "mode": "client",

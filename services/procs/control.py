@@ -148,12 +148,14 @@ def _wait_peer(rt, peers: _PeerBuffer, tick: int, peer_name: str, resender: _Res
 
 def main(config, name: str) -> int:
     """Run one controller until its hardware stops or it is stopped."""
+    master = name == "master"
+    # The node first (its compiled kernel loads in ~1 s), so that once this service is
+    # present a stop request is handled at once.
+    node = build.build_master_control(config) if master else build.build_slave_control(config)
     rt = ServiceRuntime(config, name)
     rt.install_signal_handlers()
-    master = name == "master"
     peer_name = "slave" if master else "master"
     hw_name = f"{name}-hw"
-    node = build.build_master_control(config) if master else build.build_slave_control(config)
     lockstep = config.run.clock == "sim"
     d = config.run.delay_ticks
     period_ns = round(1e9 / config.run.rate_hz)

@@ -42,9 +42,8 @@ log = logging.getLogger(__name__)
 class _Arm:
     """The node of this site and how to report one row of it."""
 
-    def __init__(self, rt: ServiceRuntime) -> None:
-        cfg = rt.config
-        self.master = rt.name == "master-hw"
+    def __init__(self, cfg, name: str) -> None:
+        self.master = name == "master-hw"
         self.node = build.build_master_arm(cfg) if self.master else build.build_slave_arm(cfg)
         scenario = build.scenario_of(cfg)
         period = self.node.arm.control_period_s
@@ -187,9 +186,9 @@ def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock)
 
 def main(config, name: str) -> int:
     """Run one hardware service until its scenario ends or it is stopped."""
+    arm = _Arm(config, name)  # first: the master site's kernel loads in ~1 s
     rt = ServiceRuntime(config, name)
     rt.install_signal_handlers()
-    arm = _Arm(rt)
     controller = rt.side  # "master" or "slave": the controller of this site
     lockstep = config.run.clock == "sim"
     joint_pub = rt.publisher(rt.side, "hw/joint_state")

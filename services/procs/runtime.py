@@ -70,8 +70,12 @@ class Inbox:
             self._channel(payload, self.deliver)
 
     def deliver(self, payload: bytes, extra_ticks: int = 0) -> None:
-        with self._lock:  # now_ns: the filter's continuity bound allows for the time waited
-            msg = receive(payload, self.filter, self.counters, now_ns=time.monotonic_ns(),
+        # No now_ns: the filter's continuity bound stays its fixed 0.5 s of stamps, so that
+        # what a lockstep run accepts never depends on the wall clock (widened by the time
+        # waited, a slow TLS-router cell lost bit-for-bit equality with the reference); a
+        # sender paused for longer is taken back after its 5th message (a resync, logged).
+        with self._lock:
+            msg = receive(payload, self.filter, self.counters, now_ns=None,
                           on_resync=self._on_resync)
         if msg is not None:
             self.box.put((time.monotonic_ns(), msg, extra_ticks))
