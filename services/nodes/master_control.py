@@ -23,8 +23,11 @@ class MasterControlNode:
     """``step(tick, q, qd, peer)`` once a tick; ``peer`` is the latest slave sample or None.
 
     While not ENGAGED the node tells the machine how far its mapped pose (common frame) has
-    moved since the last ENGAGED tick (``moved_*``, :func:`teleop_core.mapping.pose_distance`),
-    so that a short outage keeps the mapping and a longer one re-indexes it.
+    moved since the slave may last have heard it (``moved_*``,
+    :func:`teleop_core.mapping.pose_distance`): from where it was ``stale_ticks`` + 1 ENGAGED
+    ticks before it left ENGAGED, since a slave that went stale last heard it then. A short
+    outage keeps the mapping, a longer one re-indexes it; the machine's ``index`` flag also
+    asks for a re-index every tick while an indexed engagement is not confirmed yet.
     """
 
     def __init__(self, controller: MasterController, safety: SafetyMachine) -> None:
