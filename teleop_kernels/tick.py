@@ -118,6 +118,21 @@ def _views(out, n):
 
 
 @njit(**JIT)
+def _own_state(q, qd, fixed, offsets, T_flange_tool, scale, R_map, unrotated, p_offset,
+               R_align, own):
+    """FK and Jacobian (eq. 37), then the mapping: writes the tool's pose and twist in the
+    common frame into ``own`` (13,); returns the joint frames and the mapped Jacobian."""
+    n = q.shape[0]
+    frames = np.empty((n, 4, 4))
+    T_tool = np.empty((4, 4))
+    J_base = np.empty((6, n))
+    J = np.empty((6, n))
+    fk_jacobian(q, fixed, offsets, T_flange_tool, frames, T_tool, J_base)
+    map_state(T_tool, J_base, qd, scale, R_map, unrotated, p_offset, R_align, J, own)
+    return frames, J
+
+
+@njit(**JIT)
 def master_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool,
                 scale, R_map, unrotated, p_offset, R_align, kp, kv, max_f, max_m,
                 v_max, damping, actuated, limit, preload, preload_inv_t, preload_p):
@@ -127,12 +142,8 @@ def master_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool
     n = q.shape[0]
     out = np.zeros(2 * n + 45)
     tau, tau_law, own, e, e_dot, W, d4, wrench, flags = _views(out, n)
-    frames = np.empty((n, 4, 4))
-    T_tool = np.empty((4, 4))
-    J_base = np.empty((6, n))
-    J = np.empty((6, n))
-    fk_jacobian(q, fixed, offsets, T_flange_tool, frames, T_tool, J_base)
-    map_state(T_tool, J_base, qd, scale, R_map, unrotated, p_offset, R_align, J, own)
+    _frames, J = _own_state(q, qd, fixed, offsets, T_flange_tool, scale, R_map, unrotated,
+                           p_offset, R_align, own)
     if has_peer:
         d4[0] = coupling_error(own, peer, e, e_dot, W)
         flags[HAS_ERROR] = 1.0
@@ -159,12 +170,8 @@ def slave_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool,
     n = q.shape[0]
     out = np.zeros(2 * n + 45)
     tau, tau_law, own, e, e_dot, W, d4, wrench, flags = _views(out, n)
-    frames = np.empty((n, 4, 4))
-    T_tool = np.empty((4, 4))
-    J_base = np.empty((6, n))
-    J = np.empty((6, n))
-    fk_jacobian(q, fixed, offsets, T_flange_tool, frames, T_tool, J_base)
-    map_state(T_tool, J_base, qd, scale, R_map, unrotated, p_offset, R_align, J, own)
+    frames, J = _own_state(q, qd, fixed, offsets, T_flange_tool, scale, R_map, unrotated,
+                           p_offset, R_align, own)
     for i in range(n):  # τ_red = J_elbᵀ K_elb (x_elb,des − x_elb) − k_damp q̇ (eq. 28)
         tau_law[i] = -k_damp * qd[i]
     if elbow >= 0:
