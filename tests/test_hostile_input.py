@@ -153,8 +153,9 @@ def test_inbox_logs_and_counts_a_resync(caplog):
     with caplog.at_level("WARNING", logger="services.procs.runtime"):
         for tick in range(20, 30):
             inbox(encode(_valid("pose", restarted, tick)))
-    assert [m.seq for _, m, _ in inbox.box.drain()] == [*range(1, 21), *range(5, 11)]
-    assert counters.resyncs == 1 and counters["out_of_order"] == 4
+    # the four held until the 5th confirmed the new track are delivered with it, in order
+    assert [m.seq for _, m, _ in inbox.box.drain()] == [*range(1, 21), *range(1, 11)]
+    assert counters.resyncs == 1 and counters.total() == 0
     assert "PeerPose from cell0/master: stream resynchronised" in caplog.text
 
 

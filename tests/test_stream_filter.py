@@ -403,6 +403,60 @@ def test_candidate_messages_never_touch_the_current_track():
     assert f.candidate is None and f.last_seq == 0 and f.check(live(7, T0))
 
 
+def test_a_confirmed_track_releases_its_held_messages_in_order():
+    """A lockstep receiver needs every tick: the switch loses none of the candidate's."""
+    f = live_filter()
+    restarted = [live(1 + i, LAST_NS + MIN + i * MS) for i in range(f.confirm_messages)]
+    verdicts = [f.check(m) for m in restarted]
+    assert [v.held for v in verdicts[:-1]] == [True] * 4
+    assert all(v.reason == "out_of_order" and not v.accepted for v in verdicts[:-1])
+    last = verdicts[-1]
+    assert last.accepted and last.resynced and not last.held
+    assert [m.seq for m in last.released] == [1, 2, 3, 4]
+    assert f.accepted == LAST + 5
+    for m in restarted:  # every one of them is in the replay window now
+        assert f.check(m).reason == "duplicate"
+
+
+def test_a_dropped_candidate_reports_its_held_messages_once():
+    f = live_filter()
+    held = [f.check(live(1 + i, LAST_NS + MIN + i * MS)) for i in range(3)]
+    assert all(v.held and v.dropped == 0 for v in held)
+    back = f.check(live(LAST + 1))  # the live stream goes on: the candidate is given up
+    assert back.accepted and back.dropped == 3 and f.candidate is None
+    assert f.check(live(LAST + 2)).dropped == 0
+    # a candidate replaced by another discontinuous message: the first one's held go
+    assert f.check(live(1, LAST_NS + MIN)).held
+    other = f.check(live(1, LAST_NS + 2 * MIN))
+    assert other.held and other.dropped == 1
+
+
+def test_held_messages_too_old_by_then_are_not_released():
+    f = StreamFilter(max_age_ticks=2)
+    assert all(f.check(live(s), now_tick=s) for s in range(1, LAST + 1))
+    restarted = [live(1 + i, LAST_NS + MIN + i * MS, tick=LAST + 1 + i) for i in range(5)]
+    verdicts = [f.check(m, now_tick=LAST + 5) for m in restarted]
+    assert verdicts[-1].resynced and [m.tick for m in verdicts[-1].released] == [
+        LAST + 3, LAST + 4]
+
+
+def test_receive_delivers_released_messages_and_counts_only_dropped_ones():
+    counters, got = RejectionCounters(), []
+    f = StreamFilter(expected_type=TorqueCommand)
+    for s in range(1, 10):
+        got.append(receive(encode(live(s)), f, counters, on_release=got.append))
+    for s in range(1, 6):  # a restarted sender
+        got.append(receive(encode(live(s, T0 + MIN + s * MS)), f, counters,
+                           on_release=got.append))
+    seqs = [None if m is None else m.seq for m in got]
+    assert seqs == list(range(1, 10)) + [None] * 4 + [1, 2, 3, 4, 5]
+    assert counters.total() == 0 and counters.resyncs == 1
+    for s in range(1, 3):  # a burst too short to be confirmed, then the sender again
+        receive(encode(live(s, T0 + 2 * MIN + s * MS)), f, counters, on_release=got.append)
+    assert receive(encode(live(6, T0 + MIN + 6 * MS)), f, counters) is not None
+    assert counters["out_of_order"] == 2 and counters.total() == 2
+
+
 def test_receive_counts_and_reports_resyncs():
     counters, seen = RejectionCounters(), []
     f = StreamFilter(expected_type=TorqueCommand)

@@ -50,6 +50,8 @@ def test_config_defaults_are_loopback_peer_without_multicast():
     assert json.loads(conf.get_json("connect/endpoints")) == []
     assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
     assert json.loads(conf.get_json("scouting/gossip/enabled")) is True
+    # zenoh 1.x turns it on by default; off here (see ZenohConfig.shared_memory)
+    assert json.loads(conf.get_json("transport/shared_memory/enabled")) is False
 
 
 def test_config_fields_reach_zenoh_config():
@@ -58,9 +60,11 @@ def test_config_fields_reach_zenoh_config():
         listen=["tcp/0.0.0.0:7447", "udp/[::1]:7448"],
         connect=["tls/router.example.org:7447"],
         multicast_scouting=True,
+        shared_memory=True,
         json5_overrides={"transport/link/tx/lease": 3000},
     )
     conf = to_zenoh_config(cfg)
+    assert json.loads(conf.get_json("transport/shared_memory/enabled")) is True
     assert json.loads(conf.get_json("mode")) == "router"
     assert json.loads(conf.get_json("listen/endpoints")) == cfg.listen
     assert json.loads(conf.get_json("connect/endpoints")) == cfg.connect
@@ -429,3 +433,23 @@ def test_presence_leave_on_clean_exit(fresh_pair):
     assert pair.watcher.wait_gone([peer.name], EVENT_TIMEOUT_S)
     assert pair.left.get(EVENT_TIMEOUT_S) == peer.name
     assert pair.watcher.leaves == 1 and pair.watcher.joins == 1
+
+
+def test_the_single_worker_runtime_is_not_inherited_by_child_processes(monkeypatch):
+    """A peer session picks the single-worker runtime for this process only: routers that a
+    test process starts afterwards must keep Zenoh's pools (a router with one worker
+    stopped reading its sockets in tests/test_netns.py, after an earlier test's peer)."""
+    import os
+    import subprocess
+    import sys
+
+    monkeypatch.delenv("ZENOH_RUNTIME", raising=False)
+    with Transport(ZenohConfig()):
+        child = subprocess.run([sys.executable, "-c",
+                                "import os; print(os.environ.get('ZENOH_RUNTIME'))"],
+                               capture_output=True, text=True, check=True)
+    assert child.stdout.strip() == "None"
+    assert "ZENOH_RUNTIME" not in os.environ
+    monkeypatch.setenv("ZENOH_RUNTIME", "(app: (worker_threads: 2))")  # the user's wins
+    with Transport(ZenohConfig()):
+        assert os.environ["ZENOH_RUNTIME"] == "(app: (worker_threads: 2))"

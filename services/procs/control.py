@@ -122,7 +122,7 @@ def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool, resender: _Resen
             if not rt.alive(hw_name):
                 return None
             if time.monotonic() > warn_at:
-                log.warning("%s: no joint state of tick %d from %s yet", rt.name, tick, hw_name)
+                rt.lockstep_timeout(f"joint state of tick {tick} from {hw_name}")
                 warn_at = time.monotonic() + rt.config.run.lockstep_timeout_s
             inbox.wait(0.05)
     return None
@@ -140,7 +140,7 @@ def _wait_peer(rt, peers: _PeerBuffer, tick: int, peer_name: str, resender: _Res
         if peers.has(tick) or not rt.alive(peer_name):
             return
         if time.monotonic() > deadline:
-            log.warning("%s: no peer pose of tick %d within the lockstep timeout", rt.name, tick)
+            rt.lockstep_timeout(f"peer pose of tick {tick} from {peer_name}")
             peers.lagging = True
             return
         peers.inbox.wait(0.05)
@@ -220,8 +220,7 @@ def main(config, name: str) -> int:
     finally:
         if hold is not None:
             hold.close()
-        rt.close({"loop": stats.summary(), "rejected": rt.counters.snapshot(),
-                  "resyncs": rt.counters.resyncs})
+        rt.close(rt.finals(loop=stats.summary()))
     return 0
 
 

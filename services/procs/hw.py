@@ -94,7 +94,10 @@ def _lockstep_command(rt: ServiceRuntime, inbox, tick: int, controller: str, res
             if msg.tick == tick:
                 return msg
             continue  # an older tick's command (after a timeout): skip it
-        if not rt.alive(controller) or time.monotonic() > deadline:
+        if not rt.alive(controller):
+            return None
+        if time.monotonic() > deadline:
+            rt.lockstep_timeout(f"torque command of tick {tick} from {controller}")
             return None
         inbox.wait(0.05)
     return None
@@ -111,14 +114,26 @@ class _OtherSite:
                               sender=self.hw)
         self.tick = -1
 
-    def wait(self, tick: int) -> None:
+    def wait(self, tick: int, resend=None) -> None:
+        """Until the other site's hardware is at ``tick - 1`` (or gone, or the lockstep
+        timeout). ``resend`` (this loop's last message) goes out every ``RESEND_S`` meanwhile:
+        both hardware loops may wait here for each other, and a stream silent for longer
+        than the filter's continuity bound (0.5 s of stamps) is only taken back after its
+        5th message, so without re-sends both would wait out the whole timeout."""
         rt = self.rt
         deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
+        next_resend = time.monotonic() + RESEND_S
         while not rt.stop.is_set():
+            if resend is not None and time.monotonic() > next_resend:
+                resend()
+                next_resend = time.monotonic() + RESEND_S
             item = self.inbox.take()
             if item is not None:
                 self.tick = max(self.tick, item[1].tick)
-            if self.tick >= tick - 1 or not rt.alive(self.hw) or time.monotonic() > deadline:
+            if self.tick >= tick - 1 or not rt.alive(self.hw):
+                return
+            if time.monotonic() > deadline:
+                rt.lockstep_timeout(f"joint state of tick {tick - 1} from {self.hw}")
                 return
             self.inbox.wait(0.05)
 
@@ -126,10 +141,11 @@ class _OtherSite:
 def _run_lockstep(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, controller) -> None:
     """Tick k: publish the state of tick k, wait for the command of tick k, apply it."""
     other = _OtherSite(rt, "slave" if rt.side == "master" else "master")
+    resend = None
     for tick in range(arm.n):
         if rt.stop.is_set():
             break
-        other.wait(tick)
+        other.wait(tick, resend)
         stats.begin()
         state = arm.node.read()
         clutch = arm.node.clutch
@@ -206,8 +222,6 @@ def main(config, name: str) -> int:
         else:
             timeline = _run_realtime(rt, arm, joint_pub, inbox, stats, clock)
     finally:
-        final = {"loop": {**stats.summary(), **timeline}, "rejected": rt.counters.snapshot(),
-                 "resyncs": rt.counters.resyncs}
-        rt.close(final)
+        rt.close(rt.finals(loop={**stats.summary(), **timeline}))
         arm.node.arm.close()
     return 0

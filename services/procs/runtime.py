@@ -73,10 +73,13 @@ class Inbox:
         # No now_ns: the filter's continuity bound stays its fixed 0.5 s of stamps, so that
         # what a lockstep run accepts never depends on the wall clock (widened by the time
         # waited, a slow TLS-router cell lost bit-for-bit equality with the reference); a
-        # sender paused for longer is taken back after its 5th message (a resync, logged).
+        # sender paused for longer is taken back after its 5th message (a resync, logged),
+        # and the four held until then are delivered first (lockstep needs every tick's).
         with self._lock:
             msg = receive(payload, self.filter, self.counters, now_ns=None,
-                          on_resync=self._on_resync)
+                          on_resync=self._on_resync,
+                          on_release=lambda held: self.box.put((time.monotonic_ns(), held,
+                                                                extra_ticks)))
         if msg is not None:
             self.box.put((time.monotonic_ns(), msg, extra_ticks))
 
@@ -177,6 +180,9 @@ class ServiceRuntime:
         self.side = SIDE_OF[name]
         self.stop = threading.Event()
         self.counters = RejectionCounters()
+        #: Lockstep waits that ran out their ``run.lockstep_timeout_s`` (see
+        #: :meth:`lockstep_timeout`); a healthy run has none.
+        self.lockstep_timeouts = 0
         self.transport = Transport(_transport_config(config)).open()
         self._token = self.transport.declare_presence(self.side, name)
         self.presence = self.transport.watch_presence()
@@ -210,9 +216,7 @@ class ServiceRuntime:
         channel = channel_for(self.config, f"{side}/{stream}", self.name)
         key = self.transport.key(side, stream)
         if self.config.run.clock != "realtime":
-            # Lockstep keeps the callback inboxes: its speed is not a deadline, and one
-            # lockstep run through three routers (tests/test_netns.py) stalled once with
-            # polled ones, not understood yet (docs/performance.md, "what changed").
+            # Lockstep keeps the callback inboxes: its speed is not a deadline.
             inbox = Inbox(expected_type, self.counters, fifo, expected, channel=channel,
                           stream=f"{side}/{stream}")
             self.transport.subscribe(key, inbox)
@@ -230,6 +234,19 @@ class ServiceRuntime:
             now = time.monotonic()
             for inbox in list(self._polled):
                 inbox.wake_if_due(now)
+
+    def lockstep_timeout(self, waited_for: str) -> None:
+        """Count and log a lockstep wait that ran out its timeout, naming what it waited
+        for (a stream and tick); the loop then goes on without it."""
+        self.lockstep_timeouts += 1
+        log.warning("%s: no %s within the lockstep timeout (%.1f s); %d so far", self.name,
+                    waited_for, self.config.run.lockstep_timeout_s, self.lockstep_timeouts)
+
+    def finals(self, **extra) -> dict:
+        """What every loop service reports when it ends: its rejections, resyncs and
+        lockstep timeouts, with ``extra`` (its loop's summary)."""
+        return {**extra, "rejected": self.counters.snapshot(), "resyncs": self.counters.resyncs,
+                "lockstep_timeouts": self.lockstep_timeouts}
 
     def alive(self, service: str) -> bool:
         return self.presence.is_alive(f"{SIDE_OF[service]}/{service}")

@@ -11,6 +11,8 @@ from __future__ import annotations
 import json
 import os
 import re
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any, Literal
 
 import zenoh
@@ -96,6 +98,11 @@ class ZenohConfig(BaseModel):
     connect: list[str] = Field(default_factory=list)
     multicast_scouting: bool = False
     gossip_scouting: bool = True
+    #: Zenoh's shared-memory transport (on by default in zenoh 1.x: payloads from 3 kB, i.e.
+    #: telemetry batches, go through 16 MB pools in /dev/shm to every local session). Off:
+    #: the control messages are ~100-300 B; with it on, sessions run the pools' watchdog
+    #: threads, and the test suite left ~30 pool files (16 MB each) in /dev/shm.
+    shared_memory: bool = False
     prefix: str = "teleop"
     cell: str = "cell0"
     runtime: Literal["single_worker", "zenoh_default"] = "single_worker"
@@ -142,18 +149,27 @@ class ZenohConfig(BaseModel):
         return list(DEFAULT_LISTEN[self.mode] if self.listen is None else self.listen)
 
 
-def apply_runtime(cfg: ZenohConfig) -> None:
-    """Choose Zenoh's thread pools for this process (before its first session opens).
+@contextmanager
+def apply_runtime(cfg: ZenohConfig) -> Iterator[None]:
+    """Choose Zenoh's thread pools for this process: open the first session inside.
 
     ``ZENOH_RUNTIME`` set by the user wins; Zenoh reads it once, when its runtime starts,
     so a later session of another setting in the same process gets the first one. Only
     peers take it (what was measured: the cell on one machine); a router keeps Zenoh's
-    pools (it serves many sessions, and with one worker the three-router deployment of
-    tests/test_netns.py stalled), and so does a client of routers (one lockstep run of
-    that deployment stalled once with the single worker and polled inboxes together).
+    pools (it serves many sessions: with one worker, a router of the three-router
+    deployment of tests/test_netns.py stopped reading its sockets, its worker blocked),
+    and so does a client of routers. The variable is removed again on leaving, so that the
+    processes this one starts (a test's routers) do not inherit it.
     """
-    if cfg.runtime == "single_worker" and cfg.mode == "peer":
-        os.environ.setdefault("ZENOH_RUNTIME", SINGLE_WORKER_RUNTIME)
+    ours = (cfg.runtime == "single_worker" and cfg.mode == "peer"
+            and "ZENOH_RUNTIME" not in os.environ)
+    if ours:
+        os.environ["ZENOH_RUNTIME"] = SINGLE_WORKER_RUNTIME
+    try:
+        yield
+    finally:
+        if ours:
+            os.environ.pop("ZENOH_RUNTIME", None)
 
 
 def to_zenoh_config(cfg: ZenohConfig) -> zenoh.Config:
@@ -164,6 +180,7 @@ def to_zenoh_config(cfg: ZenohConfig) -> zenoh.Config:
     conf.insert_json5("connect/endpoints", json.dumps(cfg.connect))
     conf.insert_json5("scouting/multicast/enabled", json.dumps(cfg.multicast_scouting))
     conf.insert_json5("scouting/gossip/enabled", json.dumps(cfg.gossip_scouting))
+    conf.insert_json5("transport/shared_memory/enabled", json.dumps(cfg.shared_memory))
     for key, value in cfg.json5_overrides.items():
         _insert(conf, key, value)
     return conf

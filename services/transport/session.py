@@ -115,8 +115,8 @@ class Transport:
     # -- life cycle ------------------------------------------------------------------------
     def open(self) -> Transport:
         if self._session is None:
-            apply_runtime(self.config)
-            self._session = zenoh.open(to_zenoh_config(self.config))
+            with apply_runtime(self.config):
+                self._session = zenoh.open(to_zenoh_config(self.config))
         return self
 
     def close(self) -> None:

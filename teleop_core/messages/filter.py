@@ -29,8 +29,11 @@ with the previous one of the candidate, with no message of the current track acc
 between: an accepted current-track message drops the candidate, so one forged message or a
 shorter burst is never accepted while the real sender is alive, and a really restarted
 sender is taken over after ``confirm_messages`` messages. The messages of the candidate
-before that are rejected as ``out_of_order``. A discontinuous message that is not continuous
-with the candidate either replaces it.
+before that are *held*, not accepted: the verdict that confirms the candidate releases them
+(``FilterResult.released``, oldest first), so a switch loses no message (a lockstep receiver
+needs every tick's); the verdict that drops a candidate reports its held messages as
+``dropped`` (counted ``out_of_order``). A discontinuous message that is not continuous with
+the candidate either replaces it.
 
 Which discontinuous messages may start or extend a candidate: those with a ``stamp_ns`` at
 least the current track's newest stamp minus ``max_stamp_gap_ns`` (stamps are monotonic per
@@ -93,12 +96,20 @@ CONFIRM_MESSAGES = 5
 class FilterResult:
     """Verdict of :meth:`StreamFilter.check`; truthy when accepted.
 
+    ``held``: not accepted (``out_of_order``) but kept as a candidate track's message (see
+    the module docstring): not counted as a rejection unless the candidate is dropped.
     ``resynced``: this message made the filter switch to a new track (a restarted sender,
-    the end of a long outage — or a forged burst of ``confirm_messages``); log it."""
+    the end of a long outage — or a forged burst of ``confirm_messages``); log it.
+    ``released``: the candidate's held messages, oldest first, to deliver before this one.
+    ``dropped``: held messages of a candidate this message made the filter give up (count
+    them as ``out_of_order``)."""
 
     accepted: bool
     reason: str | None = None
     resynced: bool = False
+    held: bool = False
+    released: tuple[MessageBase, ...] = ()
+    dropped: int = 0
 
     def __bool__(self) -> bool:
         return self.accepted
@@ -108,6 +119,7 @@ ACCEPTED = FilterResult(True)
 RESYNCED = FilterResult(True, None, True)
 _REJECT = {reason: FilterResult(False, reason) for reason in FILTER_REASONS}
 _STALE_RESYNCED = FilterResult(False, "stale", True)
+_HELD = FilterResult(False, "out_of_order", held=True)
 
 
 class StreamFilter:
@@ -176,6 +188,7 @@ class StreamFilter:
         self._last_rx_ns: int | None = None  # the receiver's clock at the newest accepted
         #: (seq, stamp_ns, messages so far, the receiver's clock at its newest) or None
         self._cand: tuple[int, int, int, int | None] | None = None
+        self._held: list[MessageBase] = []  # the candidate's messages, oldest first
 
     @property
     def candidate(self) -> tuple[int, int, int] | None:
@@ -197,29 +210,54 @@ class StreamFilter:
             return _REJECT["wrong_sender"]
         if self._ring[msg.seq % self.replay_window] == (msg.seq, msg.stamp_ns):
             return _REJECT["duplicate"]
-        resynced = False
+        resynced, released, dropped = False, (), 0
         if self.last_stamp_ns >= 0:  # a track exists
             if self._continuous(msg, self.last_seq, self.last_stamp_ns, self._last_rx_ns,
                                 now_ns):
-                self._cand = None
+                dropped = self._drop_candidate()
             else:
                 verdict = self._discontinuous(msg, now_ns)
                 if verdict is not None:
                     return verdict
-                resynced = True
+                resynced, released = True, self._release()
         self._remember(msg, now_ns)
+        if self._too_old(msg, now_tick, now_ns):
+            if resynced:
+                return _STALE_RESYNCED
+            return FilterResult(False, "stale", dropped=dropped) if dropped else _REJECT["stale"]
+        self.accepted += 1
+        if resynced:
+            released = tuple(m for m in released if not self._too_old(m, now_tick, now_ns))
+            self.accepted += len(released)
+            return FilterResult(True, None, True, released=released) if released \
+                else RESYNCED
+        return FilterResult(True, dropped=dropped) if dropped else ACCEPTED
+
+    def _too_old(self, msg: MessageBase, now_tick: int | None, now_ns: int | None) -> bool:
         if self.max_age_ticks is not None:
             if now_tick is None:
                 raise ValueError("now_tick: required by max_age_ticks")
             if now_tick - msg.tick > self.max_age_ticks:
-                return _STALE_RESYNCED if resynced else _REJECT["stale"]
+                return True
         if self.max_age_ns is not None:
             if now_ns is None:
                 raise ValueError("now_ns: required by max_age_ns")
             if now_ns - msg.stamp_ns > self.max_age_ns:
-                return _STALE_RESYNCED if resynced else _REJECT["stale"]
-        self.accepted += 1
-        return RESYNCED if resynced else ACCEPTED
+                return True
+        return False
+
+    def _drop_candidate(self) -> int:
+        """Give up the candidate track; the number of its held messages."""
+        dropped = len(self._held)
+        self._cand, self._held = None, []
+        return dropped
+
+    def _release(self) -> tuple[MessageBase, ...]:
+        """The confirmed candidate's held messages, entered in the replay ring."""
+        held, self._held = self._held, []
+        for m in held:
+            self._ring[m.seq % self.replay_window] = (m.seq, m.stamp_ns)
+        return tuple(held)
 
     def _continuous(self, msg: MessageBase, seq: int, stamp_ns: int, rx_ns: int | None,
                     now_ns: int | None) -> bool:
@@ -237,13 +275,16 @@ class StreamFilter:
         if not (self.accept_restarts and eligible):
             return _REJECT["out_of_order"]
         cand = self._cand
+        dropped = 0
         if cand is not None and self._continuous(msg, cand[0], cand[1], cand[3], now_ns):
             count = cand[2] + 1
         else:
-            count = 1
+            count, dropped = 1, self._drop_candidate()
         if count < self.confirm_messages:
             self._cand = (seq, stamp, count, now_ns)
-            return _REJECT["out_of_order"]
+            self._held.append(msg)
+            return FilterResult(False, "out_of_order", held=True, dropped=dropped) \
+                if dropped else _HELD
         # Confirmed: switch tracks. The ring keeps the copies it knows (exact seq and stamp).
         self.resyncs += 1
         self._left_stamp_ns = self.last_stamp_ns
