@@ -17,6 +17,8 @@ import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from sim_hw.quiet import c_output_silenced
+
 __all__ = ["OwnsClient", "PhysicsConfig", "make_client"]
 
 #: Relative tolerance on control_period_s / physics_step_s being a whole number.
@@ -67,7 +69,8 @@ def make_client(
     pybullet_data is on the search path. The client disconnects when garbage-collected;
     call ``client.disconnect()`` to release it explicitly.
     """
-    client = BulletClient(connection_mode=pybullet.DIRECT)
+    with c_output_silenced():  # its "argv[0]=" line
+        client = BulletClient(connection_mode=pybullet.DIRECT)
     client.setAdditionalSearchPath(pybullet_data.getDataPath())
     client.resetSimulation()
     client.setPhysicsEngineParameter(

@@ -1,0 +1,34 @@
+"""The commands print what they mean, not pybullet's C-level banners (real entry point).
+
+pybullet writes ``pybullet build time: …`` to stderr on import and ``argv[0]=`` to stdout
+on every DIRECT connection, from C (sim_hw.quiet keeps both off the terminal).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+BANNERS = ("pybullet build time", "argv[0]=")
+
+
+def _teleop(*args: str) -> str:
+    done = subprocess.run([sys.executable, "-m", "services.cli", *args], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode in (0, 1), done.stderr[-2000:]
+    return done.stdout + done.stderr
+
+
+def test_help_prints_no_banner():
+    out = _teleop("--help")
+    assert "Usage" in out
+    assert not [b for b in BANNERS if b in out], out[:500]
+
+
+def test_a_reference_run_prints_no_banner(tmp_path):
+    """``teleop sim`` builds both sites (three pybullet connections)."""
+    config = tmp_path / "short.toml"
+    config.write_text("[run]\nmax_ticks = 50\n")
+    out = _teleop("sim", "--config", str(config))
+    assert "ticks" in out  # its summary
+    assert not [b for b in BANNERS if b in out], out[:500]
