@@ -144,7 +144,11 @@ def _networked(cfg, summary_json: Path | None, echo_logs: bool) -> None:
         def on_progress(done: int, total: int) -> None:
             progress.update(task, completed=done, total=total)
 
-        run = run_cell(cfg, echo=echo, on_progress=on_progress)
+        def on_start(hub: str) -> None:
+            progress.console.print(f"live view: teleop status --connect {hub} "
+                                   f"--prefix {cfg.transport.prefix} --cell {cfg.cell}")
+
+        run = run_cell(cfg, echo=echo, on_progress=on_progress, on_start=on_start)
     loops = {name: final.get("loop", {}) for name, final in sorted(run.finals.items())}
     rejected = {name: final.get("rejected", {}) for name, final in sorted(run.finals.items())}
     summary = build_summary(run.records, cfg, loops, rejected)
@@ -299,6 +303,39 @@ def tune(
     from services.tune.command import tune_command
 
     raise typer.Exit(tune_command(config, json_out=json_out, samples=samples))
+
+
+@app.command()
+def status(
+    config: ConfigOpt = None,
+    connect: Annotated[list[str] | None, typer.Option(
+        "--connect", help="Endpoint of the cell's router or of any of its peers (repeatable), "
+                          "e.g. tcp/127.0.0.1:7447; default: the config's.")] = None,
+    prefix: Annotated[str | None, typer.Option(
+        "--prefix", help="Key prefix of the cell (default: transport.prefix).")] = None,
+    cell: Annotated[str | None, typer.Option(
+        "--cell", help="Cell name (default: the config's).")] = None,
+    seconds: Annotated[float | None, typer.Option(
+        "--seconds", min=0.1, help="Print one snapshot after this long and exit "
+                                    "(default: a live view until Ctrl-C).")] = None,
+    json_out: Annotated[bool, typer.Option(
+        "--json", help="One snapshot as JSON (after --seconds, default 3).")] = False,
+) -> None:
+    """A live view of a running cell: per service its tick, loop rate, misses, safety state,
+    peer-pose age, rejections and CPU, from the telemetry the services publish."""
+    from services.deploy.topology import for_cell
+    from services.status import watch
+
+    cfg = _load(config, **{"transport.prefix": prefix})
+    if cell is not None:
+        cfg = for_cell(cfg, cell)
+    if connect:
+        transport = _derived(cfg.transport, "--connect", mode="peer", connect=connect,
+                             listen=[])
+        cfg = cfg.model_copy(update={"transport": transport})
+    if json_out and seconds is None:
+        seconds = 3.0
+    raise typer.Exit(watch(cfg, seconds=seconds, as_json=json_out, echo=typer.echo))
 
 
 config_app = typer.Typer(help="Configuration.", no_args_is_help=True)

@@ -54,6 +54,8 @@ class CellRun:
     spawn: Callable[[str], subprocess.Popen] | None = None
     #: Notified at every telemetry batch (while running); guards ``progress``.
     arrived: threading.Condition = field(default_factory=threading.Condition)
+    #: The endpoint the services join (a peer of this process), e.g. ``tcp/127.0.0.1:PORT``.
+    hub: str = ""
 
     def wait_progress(self, service: str, tick: int, timeout: float) -> bool:
         """Block until ``service``'s telemetry reached ``tick`` (woken at every batch);
@@ -108,10 +110,13 @@ def run_cell(
     services: tuple[str, ...] = SERVICES,
     control: Callable[[dict[str, subprocess.Popen], CellRun], None] | None = None,
     timeout_s: float = 600.0,
+    on_start: Callable[[str], None] | None = None,
 ) -> CellRun:
     """Run the cell's four services to the end of the scenario and collect their records.
 
-    ``control(procs, run)`` (tests, fault injection) runs in a thread beside the processes.
+    ``control(procs, run)`` (tests, fault injection) runs in a thread beside the processes;
+    ``on_start(hub)`` is told the endpoint the services join (``teleop status`` attaches
+    there, as does ``CellRun.hub``).
     """
     build.compile_kernels(config)  # once here, not in each service at start-up
     port = free_port()
@@ -159,7 +164,9 @@ def run_cell(
             for name in services:
                 procs[name] = _spawn(name, path, logs, echo)
             run = CellRun(assembler.records, assembler.finals, {}, False, 0.0, logs,
-                          progress=progress, arrived=lock)
+                          progress=progress, arrived=lock, hub=hub)
+            if on_start is not None:
+                on_start(hub)
 
             def spawn(name: str) -> subprocess.Popen:
                 procs[name] = _spawn(name, path, logs, echo)
@@ -182,7 +189,8 @@ def run_cell(
     if config.run.clock == "realtime":
         complete = _rows_all_arrived(rows, assembler.finals)
     return CellRun(records, dict(assembler.finals), {k: p.returncode for k, p in procs.items()},
-                   complete, time.monotonic() - t0, logs, rejected[0], progress, rows=rows)
+                   complete, time.monotonic() - t0, logs, rejected[0], progress, rows=rows,
+                   hub=hub)
 
 
 def _rows_all_arrived(rows: dict[str, int], finals: dict[str, dict]) -> bool:

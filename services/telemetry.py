@@ -3,8 +3,10 @@
 A batch is ``b"TLM1" | u32 header length | JSON header | raw array bytes``. The header names
 the service, the first tick, the row count, each field's dtype and row shape, and carries
 events (state transitions), and on the last batch the loop statistics and rejection
-counters. Decoding validates everything (known field names, whitelisted dtypes, sizes) and
-raises ``ValueError``; receivers drop and count what does not decode.
+counters; every batch carries the service's ``live`` counters (process CPU, rejections,
+resyncs, lockstep timeouts: what ``teleop status`` shows). Decoding validates everything
+(known field names, whitelisted dtypes, sizes) and raises ``ValueError``; receivers drop and
+count what does not decode.
 
 The recorder and ``teleop demo`` subscribe to ``<side>/telemetry`` of every service and
 assemble :class:`~services.records.Records` from the batches (:class:`RecordAssembler`).
@@ -69,6 +71,8 @@ class TelemetryBatch:
     arrays: dict[str, np.ndarray]
     events: list[dict] = field(default_factory=list)
     final: dict | None = None
+    #: The service's counters when the batch was sent (``ServiceRuntime.live``), or None.
+    live: dict | None = None
 
     @property
     def n(self) -> int:
@@ -82,6 +86,7 @@ class TelemetryBatch:
             "fields": [[k, str(v.dtype), list(v.shape[1:])] for k, v in self.arrays.items()],
             "events": self.events,
             "final": self.final,
+            "live": self.live,
         }
         h = json.dumps(header).encode()
         body = b"".join(np.ascontiguousarray(v).tobytes() for v in self.arrays.values())
@@ -121,10 +126,13 @@ def decode_batch(buf: bytes) -> TelemetryBatch:
     if offset != len(buf):
         raise ValueError("telemetry: trailing bytes")
     events = h.get("events") or []
-    final = h.get("final")
+    final, live = h.get("final"), h.get("live")
     if not isinstance(events, list) or not (final is None or isinstance(final, dict)):
         raise ValueError("telemetry: bad events or final block")
-    return TelemetryBatch(service, start, arrays, events, final)
+    if live is not None and not (isinstance(live, dict) and all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in live.values())):
+        raise ValueError("telemetry: bad live block")
+    return TelemetryBatch(service, start, arrays, events, final, live)
 
 
 class TelemetryWriter:
@@ -137,9 +145,11 @@ class TelemetryWriter:
     loop was late).
     """
 
-    def __init__(self, service: str, put, batch_ticks: int = 100, phase: float = 0.0) -> None:
+    def __init__(self, service: str, put, batch_ticks: int = 100, phase: float = 0.0,
+                 live=None) -> None:
         self.service = service
         self._put = put
+        self._live = live  # () -> dict of numbers, sent with every batch
         self.batch_ticks = batch_ticks
         self._names = (*SERVICE_FIELDS[service], LOOP_FIELD)
         self._buffers: dict[str, np.ndarray] | None = None
@@ -175,7 +185,9 @@ class TelemetryWriter:
         n = self._n
         arrays = {} if self._buffers is None or n == 0 else {
             k: v[:n] for k, v in self._buffers.items()}
-        self._put(TelemetryBatch(self.service, self._start, arrays, self._events, final).encode())
+        live = None if self._live is None else self._live()
+        self._put(TelemetryBatch(self.service, self._start, arrays, self._events, final,
+                                 live).encode())
         self._n = 0
         self._limit = self.batch_ticks
         self._events = []

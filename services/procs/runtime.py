@@ -196,7 +196,8 @@ class ServiceRuntime:
             batch = 100 if config.run.clock == "sim" else REALTIME_TELEMETRY_BATCH
             self.telemetry = TelemetryWriter(name, self.transport.publisher(key).put,
                                              batch_ticks=batch,
-                                             phase=SERVICES.index(name) / len(SERVICES))
+                                             phase=SERVICES.index(name) / len(SERVICES),
+                                             live=self.live)
 
     def install_signal_handlers(self) -> None:
         # SIGINT/SIGTERM set self.stop without taking a lock in the handler (a second signal
@@ -241,6 +242,12 @@ class ServiceRuntime:
         self.lockstep_timeouts += 1
         log.warning("%s: no %s within the lockstep timeout (%.1f s); %d so far", self.name,
                     waited_for, self.config.run.lockstep_timeout_s, self.lockstep_timeouts)
+
+    def live(self) -> dict:
+        """The counters every telemetry batch carries (``teleop status``): this process's
+        CPU time so far, its rejections, resyncs and lockstep timeouts."""
+        return {"cpu_s": round(time.process_time(), 6), "rejected": self.counters.total(),
+                "resyncs": self.counters.resyncs, "lockstep_timeouts": self.lockstep_timeouts}
 
     def finals(self, **extra) -> dict:
         """What every loop service reports when it ends: its rejections, resyncs and
