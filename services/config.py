@@ -80,7 +80,10 @@ class RunConfig(BaseModel):
     scenario: str = "demo"
     clock: Literal["sim", "realtime"] = "sim"
     #: Between 10 Hz (the sites' control period is at most 0.1 s) and 10 kHz (a Python tick
-    #: takes ~100 µs of compute: no loop keeps up beyond).
+    #: takes ~100 µs of compute: no loop keeps up beyond). The one setting of the rate: both
+    #: sites' ``physics.control_period_s`` follow it unless given. The defaults were tuned at
+    #: 1000 Hz: the gains in ``control`` for that period, and every ``*_ticks`` field of
+    #: ``safety`` and ``run`` counts ticks, i.e. another duration at another rate.
     rate_hz: float = Field(default=1000.0, ge=MIN_RATE_HZ, le=MAX_RATE_HZ)
     #: At most a minute of ticks (60 x rate_hz, checked below): a longer delay is no
     #: teleoperation, and the receivers would hold a minute of messages.
@@ -220,6 +223,33 @@ class CellConfig(BaseModel):
             )
         transport = with_updates(self.transport, cell=self.cell)
         return self.model_copy(update={"transport": transport})
+
+    @model_validator(mode="before")
+    @classmethod
+    def _rate_sets_the_periods(cls, data: Any) -> Any:
+        """``run.rate_hz`` is the one setting of the rate: a site whose
+        ``physics.control_period_s`` is not given gets ``1 / rate_hz`` (and a physics step
+        no longer than that period, when its ``physics_step_s`` is not given either)."""
+        if not isinstance(data, dict):
+            return data
+        run = data.get("run")
+        rate = run.get("rate_hz") if isinstance(run, dict) else getattr(run, "rate_hz", None)
+        if not isinstance(rate, int | float) or isinstance(rate, bool) or not rate > 0:
+            return data  # absent (the 1 kHz defaults agree) or invalid (RunConfig says so)
+        period = 1.0 / rate
+        data = dict(data)
+        for site in ("master_site", "slave_site"):
+            section = data.get(site, {})
+            if not isinstance(section, dict):
+                continue
+            physics = section.get("physics", {})
+            if not isinstance(physics, dict) or "control_period_s" in physics:
+                continue
+            physics = {**physics, "control_period_s": period}
+            if "physics_step_s" not in physics and period < 0.001:
+                physics["physics_step_s"] = period
+            data[site] = {**section, "physics": physics}
+        return data
 
     @model_validator(mode="after")
     def _one_rate(self) -> CellConfig:

@@ -6,6 +6,7 @@ import json
 import math
 import re
 
+import numpy as np
 import pytest
 from config_samples import FULL, with_value
 
@@ -22,13 +23,28 @@ from services.config import ConfigError, load_config
         ({"master_site.physics.control_period_s": 0.0015}, "control_period_s"),
         ({"transport.cell": "a/b"}, "transport.cell"),
         ({"transport.cell": "other"}, "transport.cell"),
-        ({"run.rate_hz": 500.0}, "control_period_s"),
+        ({"run.rate_hz": 500.0, "slave_site.physics.control_period_s": 0.001},
+         "slave_site.physics.control_period_s"),
         ({"control.gains.master": {"stiffness_n_per_m": [1, 1, 1]}}, "master"),
     ],
 )
 def test_invalid_fields_are_named(overrides, field):
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         load_config(overrides=overrides)
+
+
+@pytest.mark.parametrize("rate", [500.0, 250.0, 2000.0])
+def test_the_rate_is_one_setting(rate):
+    """``run.rate_hz`` alone sets both sites' control periods (and, above 1 kHz, their
+    physics steps); the reference loop then runs at that rate."""
+    from services.local import run_reference
+
+    cfg = load_config(overrides={"run.rate_hz": rate, "run.max_ticks": 200}, environ={})
+    for site in (cfg.master_site, cfg.slave_site):
+        assert site.physics.control_period_s == pytest.approx(1.0 / rate, abs=1e-15)
+        assert site.physics.substeps == max(1, round(1000.0 / rate))
+    records = run_reference(cfg).records
+    assert np.all(np.isfinite(records["x_s"])) and len(records["x_s"]) == 200
 
 
 def test_file_then_environment_then_overrides(tmp_path):
