@@ -17,6 +17,10 @@ app = typer.Typer(
 )
 
 ConfigOpt = Annotated[Path | None, typer.Option("--config", help="TOML configuration file.")]
+SetOpt = Annotated[list[str] | None, typer.Option(
+    "--set", metavar="SECTION.FIELD=VALUE",
+    help="Set one config field (repeatable), after the file and TELEOP__* variables; "
+         "values as in TOML, e.g. --set run.rate_hz=500 --set safety.auto_engage=false.")]
 ScenarioOpt = Annotated[str | None, typer.Option("--scenario", help="Operator scenario name.")]
 OrientationOpt = Annotated[
     str | None,
@@ -36,11 +40,15 @@ def version() -> None:
     typer.echo(teleop_core.__version__)
 
 
-def _load(config: Path | None, **overrides):
-    from services.config import ConfigError, load_config
+def _load(config: Path | None, sets: list[str] | None = None, **overrides):
+    """The config: the file, then TELEOP__* variables, then ``--set`` fields, then the
+    command's own flags (those given); exit 2 with the field named when it does not fit."""
+    from services.config import ConfigError, load_config, parse_sets
 
     try:
-        return load_config(config, {k: v for k, v in overrides.items() if v is not None})
+        given = {**parse_sets(sets or []),
+                 **{k: v for k, v in overrides.items() if v is not None}}
+        return load_config(config, given)
     except ConfigError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
@@ -64,6 +72,7 @@ def _derived(model, field: str, **update):
 @app.command()
 def sim(
     config: ConfigOpt = None,
+    sets: SetOpt = None,
     scenario: ScenarioOpt = None,
     orientation: OrientationOpt = None,
     summary_json: SummaryOpt = None,
@@ -79,6 +88,7 @@ def sim(
 
     cfg = _load(
         config,
+        sets,
         **{
             "run.scenario": scenario,
             "control.orientation": orientation,
@@ -171,6 +181,7 @@ def _networked(cfg, summary_json: Path | None, echo_logs: bool) -> None:
 @app.command()
 def demo(
     config: ConfigOpt = None,
+    sets: SetOpt = None,
     clock: ClockOpt = None,
     scenario: ScenarioOpt = None,
     summary_json: SummaryOpt = None,
@@ -184,7 +195,7 @@ def demo(
     Free space, wall contact, let go; lockstep by default. Exits non-zero when a process
     fails or a metric is outside its bound.
     """
-    cfg = _load(config, **{"run.clock": clock, "run.scenario": scenario})
+    cfg = _load(config, sets, **{"run.clock": clock, "run.scenario": scenario})
     cfg, run_dir = _with_recording(cfg, record, viewer, default_dir=not no_record)
     if run_dir is not None and summary_json is None:
         summary_json = run_dir / "summary.json"
@@ -197,6 +208,7 @@ def demo(
 @app.command()
 def up(
     config: ConfigOpt = None,
+    sets: SetOpt = None,
     clock: ClockOpt = None,
     scenario: ScenarioOpt = None,
     summary_json: SummaryOpt = None,
@@ -207,7 +219,7 @@ def up(
 
     No router; all are stopped on Ctrl-C or when one dies.
     """
-    cfg = _load(config, **{"run.clock": clock, "run.scenario": scenario})
+    cfg = _load(config, sets, **{"run.clock": clock, "run.scenario": scenario})
     cfg, _ = _with_recording(cfg, record, viewer, default_dir=False)
     _networked(cfg, summary_json, echo_logs=True)
 
@@ -218,6 +230,7 @@ def run_one(
         str, typer.Argument(help="master | slave | master-hw | slave-hw | recorder | router")
     ],
     config: ConfigOpt = None,
+    sets: SetOpt = None,
     clock: ClockOpt = None,
     router_name: Annotated[str | None, typer.Option(
         "--name", help="router: presence name (default $TELEOP_ROUTER_NAME or router).")] = None,
@@ -240,7 +253,7 @@ def run_one(
     if name != "router" and given:
         typer.echo(f"error: {', '.join(given)}: only for 'teleop run router'", err=True)
         raise typer.Exit(2)
-    cfg = _load(config, **{"run.clock": clock})
+    cfg = _load(config, sets, **{"run.clock": clock})
     if name == "router":
         import logging
 
@@ -308,6 +321,7 @@ def tune(
 @app.command()
 def status(
     config: ConfigOpt = None,
+    sets: SetOpt = None,
     connect: Annotated[list[str] | None, typer.Option(
         "--connect", help="Endpoint of the cell's router or of any of its peers (repeatable), "
                           "e.g. tcp/127.0.0.1:7447; default: the config's.")] = None,
@@ -326,7 +340,7 @@ def status(
     from services.deploy.topology import for_cell
     from services.status import watch
 
-    cfg = _load(config, **{"transport.prefix": prefix})
+    cfg = _load(config, sets, **{"transport.prefix": prefix})
     if cell is not None:
         cfg = for_cell(cfg, cell)
     if connect:
@@ -343,12 +357,20 @@ app.add_typer(config_app, name="config")
 
 
 @config_app.command("show")
-def config_show(config: ConfigOpt = None) -> None:
-    """Print the effective configuration (file, then TELEOP__* environment, then flags)."""
+def config_show(
+    config: ConfigOpt = None,
+    sets: SetOpt = None,
+    json_out: Annotated[bool, typer.Option("--json", help="JSON instead of TOML.")] = False,
+) -> None:
+    """Print the effective configuration (file, then TELEOP__* environment, then --set) as
+    TOML that --config reads back."""
     import json
 
-    cfg = _load(config)
-    typer.echo(json.dumps(cfg.model_dump(mode="json"), indent=2))
+    from services.config_toml import dumps
+
+    cfg = _load(config, sets)
+    typer.echo(json.dumps(cfg.model_dump(mode="json"), indent=2) if json_out else dumps(cfg),
+               nl=json_out)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -44,6 +44,7 @@ from teleop_core.mapping import MappingConfig
 from teleop_core.safety.state_machine import SafetyConfig
 
 __all__ = ["OFF", "CellConfig", "ConfigError", "RecorderConfig", "RunConfig", "load_config",
+           "parse_sets",
            "with_updates"]
 
 ENV_PREFIX = "TELEOP__"
@@ -291,6 +292,21 @@ def _set_path(data: dict[str, Any], path: list[str], value: Any, source: str) ->
             raise ConfigError(f"invalid configuration:\n  {where}: {source} sets a field "
                               f"inside it, but it is not a section (got {data!r})")
     data[path[-1]] = value
+
+
+def parse_sets(items: list[str]) -> dict[str, Any]:
+    """``["run.rate_hz=500", ...]`` (the ``--set`` flags) as overrides for
+    :func:`load_config`; values as TOML reads them. :class:`ConfigError` for an item
+    without ``=`` or without a field."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key or any(not part for part in key.split(".")):
+            raise ConfigError(f"--set {item!r}: expected SECTION.FIELD=VALUE, "
+                              f"e.g. run.rate_hz=500")
+        out[key] = _parse_scalar(text.strip())
+    return out
 
 
 def _parse_scalar(text: str) -> Any:

@@ -47,6 +47,40 @@ def test_the_rate_is_one_setting(rate):
     assert np.all(np.isfinite(records["x_s"])) and len(records["x_s"]) == 200
 
 
+def test_config_show_prints_toml_that_reads_back_with_the_sets_applied(tmp_path):
+    from typer.testing import CliRunner
+
+    from services.cli import app
+
+    sets = ["run.rate_hz=500", "safety.auto_engage=false", "run.realtime_priority=off",
+            "run.scenario=free_space",
+            'transport.json5_overrides={"transport/link/tx/lease" = 3000}']
+    args = ["config", "show", *[a for item in sets for a in ("--set", item)]]
+    result = CliRunner().invoke(app, args, env={})
+    assert result.exit_code == 0, result.output
+    shown = tmp_path / "shown.toml"
+    shown.write_text(result.output)
+    back = load_config(shown, environ={})
+    assert back == load_config(overrides={"run.rate_hz": 500, "safety.auto_engage": False,
+                                          "run.realtime_priority": "off",
+                                          "run.scenario": "free_space",
+                                          "transport.json5_overrides": {
+                                              "transport/link/tx/lease": 3000}}, environ={})
+    assert back.run.realtime_priority is None and back.slave_site.physics.control_period_s == 0.002
+
+
+@pytest.mark.parametrize(("item", "named"), [("run.rate_hz", "--set 'run.rate_hz'"),
+                                             ("=5", "--set '=5'"),
+                                             ("run.bogus=1", "run.bogus")])
+def test_a_bad_set_is_an_error_naming_it(item, named):
+    from typer.testing import CliRunner
+
+    from services.cli import app
+
+    result = CliRunner().invoke(app, ["sim", "--set", item], env={})
+    assert result.exit_code == 2 and named in result.output, result.output
+
+
 def test_file_then_environment_then_overrides(tmp_path):
     toml = tmp_path / "cell.toml"
     toml.write_text('cell = "lab1"\n[run]\ndelay_ticks = 3\nscenario = "free_space"\n')

@@ -145,13 +145,10 @@ WEIGHTED = st.one_of(st.sampled_from([math.inf, -math.inf, math.nan]), _SPECIAL_
 def test_one_field_of_any_value_is_accepted_or_named(tmp_path, path, value):
     result = _show(tmp_path, toml_document(_set(_base(), path, value)))
     _check(result, _named(path) + ["cell.toml"])
-    if result.exit_code == 0:  # accepted: finite, and show's output is a config again
-        shown = json.loads(result.output[result.output.index("{"):], parse_constant=_no_inf)
-        assert load_config(overrides=shown, environ={}) is not None
-
-
-def _no_inf(name: str):
-    raise AssertionError(f"an accepted config holds {name}")
+    if result.exit_code == 0:  # accepted: show's TOML reads back as the same config
+        shown = tmp_path / "shown.toml"
+        shown.write_text(result.output, encoding="utf-8")
+        assert load_config(shown, environ={}) == load_config(tmp_path / "cell.toml", environ={})
 
 
 KEYS = st.one_of(st.sampled_from(PATHS + SECTIONS),
