@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from enum import Enum, StrEnum
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 import teleop_core
+from sim_hw.scenarios import SCENARIOS
 
 app = typer.Typer(
     name="teleop",
@@ -21,11 +23,30 @@ SetOpt = Annotated[list[str] | None, typer.Option(
     "--set", metavar="SECTION.FIELD=VALUE",
     help="Set one config field (repeatable), after the file and TELEOP__* variables; "
          "values as in TOML, e.g. --set run.rate_hz=500 --set safety.auto_engage=false.")]
-ScenarioOpt = Annotated[str | None, typer.Option("--scenario", help="Operator scenario name.")]
-OrientationOpt = Annotated[
-    str | None,
-    typer.Option("--orientation", help="euler_params (default) or euler_zyz (Fig. 1 comparison)."),
-]
+#: Choices of the flags (the help lists them; a value outside is refused by name).
+Scenario = StrEnum("Scenario", {name: name for name in SCENARIOS})
+
+
+class Orientation(StrEnum):
+    euler_params = "euler_params"
+    euler_zyz = "euler_zyz"
+
+
+class Clock(StrEnum):
+    sim = "sim"
+    realtime = "realtime"
+
+
+class Viewer(StrEnum):
+    spawn = "spawn"
+    web = "web"
+
+
+ScenarioOpt = Annotated[Scenario | None, typer.Option(
+    "--scenario", help="Operator scenario (default: the config's run.scenario, demo).")]
+OrientationOpt = Annotated[Orientation | None, typer.Option(
+    "--orientation", help="Orientation error: Euler parameters, or Z-Y-Z angles for the "
+                          "Fig. 1 comparison (default: the config's, euler_params).")]
 SummaryOpt = Annotated[Path | None, typer.Option("--summary-json", help="Write the summary here.")]
 
 
@@ -47,7 +68,8 @@ def _load(config: Path | None, sets: list[str] | None = None, **overrides):
 
     try:
         given = {**parse_sets(sets or []),
-                 **{k: v for k, v in overrides.items() if v is not None}}
+                 **{k: v.value if isinstance(v, Enum) else v
+                    for k, v in overrides.items() if v is not None}}
         return load_config(config, given)
     except ConfigError as exc:
         typer.echo(f"error: {exc}", err=True)
@@ -109,15 +131,15 @@ def sim(
         raise typer.Exit(1)
 
 
-ClockOpt = Annotated[
-    str | None, typer.Option("--clock", help="sim (lockstep, deterministic) or realtime.")
-]
+ClockOpt = Annotated[Clock | None, typer.Option(
+    "--clock", help="sim: lockstep, deterministic; realtime: the wall clock (default: the "
+                    "config's run.clock, sim).")]
 
 
 RecordOpt = Annotated[Path | None, typer.Option("--record", help="Write a Rerun .rrd here.")]
-ViewerOpt = Annotated[
-    str | None, typer.Option("--viewer", help="spawn (native viewer) or web (localhost).")
-]
+ViewerOpt = Annotated[Viewer | None, typer.Option(
+    "--viewer", help="Watch live: spawn a native Rerun viewer, or serve the web viewer on "
+                     "localhost (default: none).")]
 
 
 def _with_recording(cfg, record: Path | None, viewer: str | None, default_dir: bool):
@@ -125,6 +147,7 @@ def _with_recording(cfg, record: Path | None, viewer: str | None, default_dir: b
     import time
     import uuid
 
+    viewer = viewer.value if isinstance(viewer, Enum) else viewer
     if viewer not in (None, "spawn", "web"):
         typer.echo(f"error: --viewer: expected spawn or web, got {viewer!r}", err=True)
         raise typer.Exit(2)

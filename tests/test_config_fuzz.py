@@ -229,10 +229,10 @@ def test_demo_refuses_an_unknown_scenario_or_clock_before_starting(scenario, clo
     argv = ["demo", "--no-record", "--scenario", scenario] + ([] if clock is None
                                                                 else ["--clock", clock])
     result = CliRunner().invoke(app, argv, env={})
-    _check(result, ["run.scenario", "run.clock"])
+    _check(result, ["--scenario", "--clock"])
     assert result.exit_code == 2
-    if scenario not in SCENARIOS:
-        assert "known: ['clutch', 'demo'" in result.output
+    if scenario not in SCENARIOS:  # the flag's choices, every scenario named
+        assert all(name in result.output for name in SCENARIOS), result.output
 
 
 @pytest.mark.parametrize("argv", [
@@ -240,6 +240,15 @@ def test_demo_refuses_an_unknown_scenario_or_clock_before_starting(scenario, clo
     ["up", "--scenario", "nosuch"],
 ])
 def test_an_unknown_scenario_lists_the_names(argv):
+    from sim_hw.scenarios import SCENARIOS
+
     result = CliRunner().invoke(app, argv, env={})
+    assert result.exit_code == 2
+    assert "'nosuch' is not one of" in result.output
+    assert all(f"'{name}'" in result.output for name in SCENARIOS), result.output
+
+
+def test_an_unknown_scenario_in_the_config_lists_the_names():
+    result = CliRunner().invoke(app, ["sim", "--set", "run.scenario=nosuch"], env={})
     assert result.exit_code == 2
     assert "run.scenario: unknown operator scenario 'nosuch'; known: [" in result.output
