@@ -5,7 +5,7 @@ from __future__ import annotations
 from rich.console import Console
 from rich.table import Table
 
-from services.summary import THRESHOLDS, format_value
+from services.summary import THRESHOLDS, UNITS, format_value
 
 __all__ = ["print_summary"]
 
@@ -20,11 +20,12 @@ def print_summary(summary: dict, console: Console | None = None) -> None:
     table.add_column("metric")
     table.add_column("value", justify="right")
     table.add_column("bound", justify="right")
+    table.add_column("unit")
     table.add_column("", justify="center")
     for name, value in summary["metrics"].items():
         bound = THRESHOLDS.get(name)
         ok = "" if bound is None or value is None else ("✓" if value <= bound else "✗")
-        table.add_row(name, _fmt(value), _fmt(bound), ok)
+        table.add_row(name, _fmt(value), _fmt(bound), UNITS.get(name, ""), ok)
     console.print(table)
     loops = Table(title="loops")
     for col in ("loop", "ticks", "period p50 µs", "period p99 µs", "compute p50 µs", "misses"):
@@ -41,5 +42,6 @@ def print_summary(summary: dict, console: Console | None = None) -> None:
     }
     rejected = {service: counts for service, counts in rejected.items() if counts}
     console.print(f"rejected messages: {rejected or 'none'}")
-    states = ", ".join(f"{s['tick']}:{s['side']} {s['change']}" for s in summary["states"])
-    console.print(f"states: {states}")
+    states = ", ".join(f"{s['tick']}: {s['side']} {s['change'].replace('->', ' → ')}"
+                       for s in summary["states"])
+    console.print(f"safety transitions (tick: side FROM → TO): {states or 'none'}")

@@ -32,6 +32,7 @@ from teleop_core.stability import lyapunov
 
 __all__ = [
     "THRESHOLDS",
+    "UNITS",
     "build_summary",
     "check_thresholds",
     "format_value",
@@ -46,6 +47,19 @@ THRESHOLDS: dict[str, float] = {
     "force_reflection_error_pct": 5.0,
     "elbow_rms_mm": 20.0,
     "lyapunov_max_increase": 0.02,
+}
+
+
+#: The unit of each metric, printed beside it (``orientation_rms`` is |δε̂|, eq. 15: the
+#: sine of half the angle, ≈ half the angle in rad for small errors).
+UNITS: dict[str, str] = {
+    "position_rms_mm": "mm",
+    "orientation_rms": "|δε̂| (≈ rad/2)",
+    "force_reflection_error_pct": "%",
+    "max_abs_torque_master": "N·m",
+    "max_abs_torque_slave": "N·m",
+    "elbow_rms_mm": "mm",
+    "lyapunov_max_increase": "J",
 }
 
 

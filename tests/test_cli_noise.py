@@ -32,3 +32,22 @@ def test_a_reference_run_prints_no_banner(tmp_path):
     out = _teleop("sim", "--config", str(config))
     assert "ticks" in out  # its summary
     assert not [b for b in BANNERS if b in out], out[:500]
+
+
+def test_the_summary_gives_every_metric_its_unit_and_labels_the_transitions():
+    from rich.console import Console
+
+    from services.display import print_summary
+    from services.summary import UNITS
+
+    metrics = dict.fromkeys(UNITS, 1.0)
+    summary = {"scenario": "demo", "clock": "sim", "ticks": 3, "metrics": metrics,
+               "loops": {}, "rejected": {},
+               "states": [{"tick": 21, "side": "master", "change": "ALIGNING->ENGAGED"}]}
+    console = Console(record=True, width=200)
+    print_summary(summary, console)
+    out = console.export_text()
+    for name, unit in UNITS.items():
+        line = next(row for row in out.splitlines() if name in row)
+        assert unit in line, (name, line)
+    assert "safety transitions (tick: side FROM → TO): 21: master ALIGNING → ENGAGED" in out
