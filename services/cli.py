@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from enum import Enum, StrEnum
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 import teleop_core
-from sim_hw.scenarios import SCENARIOS
+from services.cli_choices import Clock, Orientation, Scenario, Viewer, plain
 
 app = typer.Typer(
     name="teleop",
@@ -23,25 +22,6 @@ SetOpt = Annotated[list[str] | None, typer.Option(
     "--set", metavar="SECTION.FIELD=VALUE",
     help="Set one config field (repeatable), after the file and TELEOP__* variables; "
          "values as in TOML, e.g. --set run.rate_hz=500 --set safety.auto_engage=false.")]
-#: Choices of the flags (the help lists them; a value outside is refused by name).
-Scenario = StrEnum("Scenario", {name: name for name in SCENARIOS})
-
-
-class Orientation(StrEnum):
-    euler_params = "euler_params"
-    euler_zyz = "euler_zyz"
-
-
-class Clock(StrEnum):
-    sim = "sim"
-    realtime = "realtime"
-
-
-class Viewer(StrEnum):
-    spawn = "spawn"
-    web = "web"
-
-
 ScenarioOpt = Annotated[Scenario | None, typer.Option(
     "--scenario", help="Operator scenario (default: the config's run.scenario, demo).")]
 OrientationOpt = Annotated[Orientation | None, typer.Option(
@@ -68,8 +48,7 @@ def _load(config: Path | None, sets: list[str] | None = None, **overrides):
 
     try:
         given = {**parse_sets(sets or []),
-                 **{k: v.value if isinstance(v, Enum) else v
-                    for k, v in overrides.items() if v is not None}}
+                 **{k: plain(v) for k, v in overrides.items() if v is not None}}
         return load_config(config, given)
     except ConfigError as exc:
         typer.echo(f"error: {exc}", err=True)
@@ -102,7 +81,7 @@ def sim(
 ) -> None:
     """Run the one-process lockstep reference loop and print its summary.
 
-    Exits 1 when a metric is outside its bound, as ``teleop demo`` does.
+    Exits 1 when a metric is outside its bound, as teleop demo does.
     """
     from services.display import print_summary
     from services.local import run_reference
@@ -147,7 +126,7 @@ def _with_recording(cfg, record: Path | None, viewer: str | None, default_dir: b
     import time
     import uuid
 
-    viewer = viewer.value if isinstance(viewer, Enum) else viewer
+    viewer = plain(viewer)
     if viewer not in (None, "spawn", "web"):
         typer.echo(f"error: --viewer: expected spawn or web, got {viewer!r}", err=True)
         raise typer.Exit(2)

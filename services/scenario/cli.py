@@ -12,6 +12,7 @@ from typing import Annotated
 
 import typer
 
+from services.cli_choices import Clock, plain
 from services.config_bounds import MAX_RUN_TICKS
 
 __all__ = ["scenario_app"]
@@ -90,8 +91,8 @@ def run_cmd(
     )] = None,
     no_record: Annotated[bool, typer.Option("--no-record", help="No recording, no report.")]
     = False,
-    clock: Annotated[str | None, typer.Option(
-        "--clock", help="Run on this clock instead of the scenario's own: sim or realtime.",
+    clock: Annotated[Clock | None, typer.Option(
+        "--clock", help="Run on this clock instead of the scenario's own.",
     )] = None,
 ) -> None:
     """Run a scenario with real processes and check its assertions (exit 1 on a failure)."""
@@ -103,7 +104,7 @@ def run_cmd(
     try:
         sc = _load(scenario)
         if clock is not None:
-            sc = sc.with_clock(clock)
+            sc = sc.with_clock(plain(clock))
     except ScenarioError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
@@ -134,16 +135,17 @@ def run_cmd(
 
 @scenario_app.command("run-all")
 def run_all_cmd(
-    clock: Annotated[str | None, typer.Option(
-        "--clock", help="Run every scenario on this clock: sim or realtime.")] = None,
+    clock: Annotated[Clock | None, typer.Option(
+        "--clock", help="Run every scenario on this clock (default: each scenario's own).")]
+    = None,
     only: Annotated[str | None, typer.Option(
         "--only", help="Comma-separated library names (default: all of them).")] = None,
     json_path: Annotated[Path | None, typer.Option(
         "--json", help="Write every result here (a list).")] = None,
 ) -> None:
     """Run the library (no recordings): one line per scenario with its failed assertions;
-    exit 1 if any scenario failed. ``--clock realtime`` is how the realtime figures of
-    docs/faults.md are measured."""
+    exit 1 if any scenario failed. With --clock realtime it measures the realtime figures of
+    docs/faults.md."""
     from services.scenario.model import ScenarioError, library_names
     from services.scenario.runner import run_scenario
 
@@ -151,7 +153,7 @@ def run_all_cmd(
     try:
         scenarios = [_load(n) for n in names]
         if clock is not None:
-            scenarios = [sc.with_clock(clock) for sc in scenarios]
+            scenarios = [sc.with_clock(plain(clock)) for sc in scenarios]
     except ScenarioError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
