@@ -51,3 +51,25 @@ def test_the_summary_gives_every_metric_its_unit_and_labels_the_transitions():
         line = next(row for row in out.splitlines() if name in row)
         assert unit in line, (name, line)
     assert "safety transitions (tick: side FROM → TO): 21: master ALIGNING → ENGAGED" in out
+
+
+def test_a_scenario_prints_its_figures_as_a_table_with_units():
+    from rich.console import Console
+
+    from services.scenario.figures import FIGURE_UNITS, figures_table
+
+    figs = {"position_rms_mm": 1.23456, "max_operator_force_n": 8.0,
+            "max_contact_force_n": 16.0, "engaged_fraction": 0.97, "max_age_s": 21,
+            "max_age_m": 21, "first_event": {"label": "blackout", "start": 3500, "end": 4000},
+            "hold_after_ticks": 21, "fade_after_ticks": 21, "reengaged_after_ticks": None,
+            "rejected": {"master": {}, "slave": {"out_of_order": 3}}}
+    assert set(figs) == set(FIGURE_UNITS)
+    console = Console(record=True, width=200)
+    console.print(figures_table(figs))
+    out = console.export_text()
+    for name, unit in FIGURE_UNITS.items():
+        line = next(row for row in out.splitlines() if f" {name} " in row)
+        assert unit in line, (name, line)
+    assert "1.235" in out and "blackout 3500–4000" in out and "slave: out_of_order 3" in out
+    reengaged = next(row for row in out.splitlines() if "reengaged_after_ticks" in row)
+    assert "—" in reengaged

@@ -115,7 +115,11 @@ def run_cmd(
     result = run_scenario(sc, echo=typer.echo if logs else None, record_to=rrd)
     for a in result.assertions:
         typer.echo(_line(a, sc.clock))
-    typer.echo("figures: " + _fmt(result.figures))
+    from rich.console import Console
+
+    from services.scenario.figures import figures_table
+
+    Console().print(figures_table(result.figures))
     run = result.run
     typer.echo(f"{run.records.n} ticks in {run.wall_s:.1f} s wall; exit codes {run.exit_codes}")
     if json_path is not None:

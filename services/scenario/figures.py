@@ -12,7 +12,22 @@ import numpy as np
 
 from services.scenario.signals import QUANTITIES
 
-__all__ = ["figures"]
+__all__ = ["FIGURE_UNITS", "figures", "figures_table"]
+
+#: The unit of each figure, printed beside it (``teleop scenario run``).
+FIGURE_UNITS = {
+    "position_rms_mm": "mm",
+    "max_operator_force_n": "N",
+    "max_contact_force_n": "N",
+    "engaged_fraction": "of the ticks",
+    "max_age_s": "ticks",
+    "max_age_m": "ticks",
+    "first_event": "ticks",
+    "hold_after_ticks": "ticks after the event's start",
+    "fade_after_ticks": "ticks after the event's start",
+    "reengaged_after_ticks": "ticks after the event's end",
+    "rejected": "messages",
+}
 
 
 def _first(ctx, side: str, changes: tuple[str, ...], after: int | None) -> int | None:
@@ -48,3 +63,22 @@ def figures(ctx) -> dict:
         for name, final in sorted(ctx.run.finals.items())
     }
     return out
+
+
+def figures_table(figs: dict):
+    """``figures(ctx)`` as a rich table: figure, value, unit (``—``: did not happen)."""
+    from rich.table import Table
+
+    table = Table(title="figures")
+    for column, justify in (("figure", "left"), ("value", "right"), ("unit", "left")):
+        table.add_column(column, justify=justify)
+    for name, value in figs.items():
+        if name == "first_event":
+            value = f"{value['label']} {value['start']}–{value['end']}"
+        elif name == "rejected":
+            value = "; ".join(f"{svc}: {', '.join(f'{k} {n}' for k, n in counts.items())}"
+                              for svc, counts in value.items() if counts) or "none"
+        elif isinstance(value, float):
+            value = f"{value:.4g}"
+        table.add_row(name, "—" if value is None else str(value), FIGURE_UNITS.get(name, ""))
+    return table
