@@ -177,6 +177,11 @@ def _networked(cfg, summary_json: Path | None, echo_logs: bool) -> None:
                 for line in lines[-20:]:
                     typer.echo(f"[{name}] {line}", err=True)
         typer.echo("FAILED: " + "; ".join(problems), err=True)
+        from services.diagnose import explain
+
+        for line in explain(run.finals, run.rows, run.records.n, cfg.run.clock,
+                            len(run.records.transitions)):
+            typer.echo(f"  {line}", err=True)
         raise typer.Exit(1)
 
 
