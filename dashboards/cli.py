@@ -22,8 +22,17 @@ def replay_command(
     = 9877,
 ) -> None:
     """Open a recording in the Rerun viewer (native, or web on localhost)."""
+    import os
+    import sys
+
     from dashboards.report import replay
 
+    if not web and sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        typer.echo(f"error: no display here (DISPLAY and WAYLAND_DISPLAY are unset) for the "
+                   f"native viewer: use teleop replay {file} --web, then open "
+                   f"http://127.0.0.1:{web_port} in a browser", err=True)
+        raise typer.Exit(2)
     try:
         proc = replay(file, web, web_port=web_port, grpc_port=grpc_port, wait=True)
     except (FileNotFoundError, ValueError) as exc:
@@ -36,12 +45,16 @@ def replay_command(
 
 def report_command(
     path: Annotated[Path, typer.Argument(help="A recording (.rrd) or a run directory.")],
-    out_dir: Annotated[Path, typer.Option("--out", help="Directory for the report.")]
-    = Path("report"),
+    out_dir: Annotated[Path | None, typer.Option(
+        "--out", help="Directory for the report (default: report/ in the run's folder, "
+                      "beside the recording).")] = None,
 ) -> None:
     """Summary metrics and plots computed from a recording; writes PNGs, report.md/.html."""
     from dashboards.report import report
     from services.summary import THRESHOLDS
+
+    if out_dir is None:
+        out_dir = (path if path.is_dir() else path.parent) / "report"
 
     try:
         result = report(path, out_dir)

@@ -150,6 +150,24 @@ def _app():
     return app
 
 
+def test_report_writes_into_the_run_folder_by_default(run_dir, tmp_path, monkeypatch):
+    _, _, out = run_dir
+    monkeypatch.chdir(tmp_path)  # not into ./report of wherever it is run
+    result = CliRunner().invoke(_app(), ["report", str(out / "recording.rrd")])
+    assert result.exit_code == 0, result.output
+    assert (out / "report" / "report.html").exists() and not (tmp_path / "report").exists()
+    assert str(out / "report" / "report.html") in result.output
+
+
+def test_replay_without_a_display_says_to_use_the_web_viewer(run_dir, monkeypatch):
+    _, _, out = run_dir
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    result = CliRunner().invoke(_app(), ["replay", str(out / "recording.rrd")])
+    assert result.exit_code == 2
+    assert "no display here" in result.output and "--web" in result.output
+
+
 @pytest.mark.parametrize("kind", ["garbage", "empty", "truncated_head", "truncated_tail"])
 def test_report_and_replay_refuse_a_file_that_is_no_recording(run_dir, tmp_path, kind):
     _, _, out = run_dir
