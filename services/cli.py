@@ -157,8 +157,13 @@ def _networked(cfg, summary_json: Path | None, echo_logs: bool) -> None:
             progress.update(task, completed=done, total=total)
 
         def on_start(hub: str) -> None:
+            # soft_wrap: lines to copy, never broken at the terminal's width
             progress.console.print(f"live view: teleop status --connect {hub} "
-                                   f"--prefix {cfg.transport.prefix} --cell {cfg.cell}")
+                                   f"--prefix {cfg.transport.prefix} --cell {cfg.cell}",
+                                   soft_wrap=True, highlight=False)
+            if cfg.recorder.sinks.web:
+                progress.console.print(f"live viewer: {cfg.recorder.sinks.web_url}",
+                                       soft_wrap=True, highlight=False)
 
         run = run_cell(cfg, echo=echo, on_progress=on_progress, on_start=on_start)
     loops = {name: final.get("loop", {}) for name, final in sorted(run.finals.items())}
@@ -206,10 +211,37 @@ def demo(
     cfg, run_dir = _with_recording(cfg, record, viewer, default_dir=not no_record)
     if run_dir is not None and summary_json is None:
         summary_json = run_dir / "summary.json"
-    _networked(cfg, summary_json, logs)
-    if cfg.recorder.sinks.rrd_path:
-        typer.echo(f"recording: {cfg.recorder.sinks.rrd_path} "
-                   f"(teleop replay / teleop report {cfg.recorder.sinks.rrd_path})")
+    try:
+        _networked(cfg, summary_json, logs)
+    finally:  # on failure too: what was written, and the viewer kept for a look
+        _written(cfg, summary_json)
+        if cfg.recorder.sinks.web:
+            _keep_serving(cfg.recorder.sinks)
+
+
+def _written(cfg, summary_json: Path | None) -> None:
+    rrd = cfg.recorder.sinks.rrd_path
+    if summary_json is not None and Path(summary_json).exists():
+        typer.echo(f"summary: {summary_json}")
+    if rrd and Path(rrd).exists():
+        typer.echo(f"recording: {rrd} (teleop replay / teleop report {rrd})")
+
+
+def _keep_serving(sinks) -> None:
+    """After a run with ``--viewer web``: serve its recording at the same address until
+    Ctrl-C (the live server ended with the recorder)."""
+    from dashboards.report import replay
+
+    rrd = sinks.rrd_path
+    if not rrd or not Path(rrd).exists():
+        typer.echo("the live web viewer ended with the run (nothing recorded to serve)")
+        return
+    typer.echo("the run is over; serving its recording until Ctrl-C")
+    try:
+        replay(rrd, web=True, web_port=sinks.web_port, grpc_port=sinks.web_grpc_port,
+               wait=True)
+    except KeyboardInterrupt:
+        pass
 
 
 @app.command()
