@@ -122,7 +122,7 @@ ViewerOpt = Annotated[Viewer | None, typer.Option(
 
 
 def _with_recording(cfg, record: Path | None, viewer: str | None, default_dir: bool):
-    """Recorder sinks from the flags; ``teleop demo`` records into runs/<time>/ by default."""
+    """Recorder sinks from the flags; ``teleop demo`` records into runs/<time>-<scenario>/ by default."""
     import time
     import uuid
 
@@ -132,7 +132,7 @@ def _with_recording(cfg, record: Path | None, viewer: str | None, default_dir: b
         raise typer.Exit(2)
     run_dir = None
     if record is None and default_dir:
-        run_dir = Path("runs") / time.strftime("%Y%m%d-%H%M%S")
+        run_dir = Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{cfg.run.scenario}"
         record = run_dir / "recording.rrd"
     sinks = _derived(cfg.recorder.sinks, "recorder.sinks (--record, --viewer)",
                      rrd_path=None if record is None else str(record),
