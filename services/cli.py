@@ -122,7 +122,8 @@ ViewerOpt = Annotated[Viewer | None, typer.Option(
 
 
 def _with_recording(cfg, record: Path | None, viewer: str | None, default_dir: bool):
-    """Recorder sinks from the flags; ``teleop demo`` records into runs/<time>-<scenario>/ by default."""
+    """Recorder sinks from the flags; ``teleop demo`` records into runs/<time>-<scenario>/
+    by default."""
     import time
     import uuid
 
