@@ -29,6 +29,7 @@ _PHASE_COLOURS = {"free": "#dbe9f6", "approach": "#fde9c9", "hold": "#f9d3d3",
                   "release": "#dcefd9", "settle": "#eeeeee"}
 _RGB = tuple(tuple(c / 255 for c in rgb) for rgb in XYZ_COLOURS)
 _MASTER, _SLAVE = "#1f77b4", "#ff7f0e"
+_FAULT = "#c0392b"  # a scenario's fault windows
 
 
 def _figure(rows: int = 1, cols: int = 1, height_per_row: float = 2.4) -> tuple[Figure, list]:
@@ -53,6 +54,22 @@ def _shade_phases(axes, t: np.ndarray, phase: np.ndarray) -> None:
     axes[0].figure.legend(handles=handles, loc="outside upper right", ncols=len(names),
                           fontsize=8, frameon=False, title="operator phase:",
                           title_fontsize=8, alignment="right")
+
+
+def _shade_events(axes, events, period_s: float) -> None:
+    """A scenario's timeline entries (``{"label", "start", "end"}`` in ticks; ``end`` None:
+    an instant, a kill) as hatched bands with their label over the first axis."""
+    for ev in events:
+        start = ev["start"] * period_s
+        end = None if ev.get("end") is None else ev["end"] * period_s
+        for ax in axes:
+            if end is None:
+                ax.axvline(start, color=_FAULT, lw=1.0, ls=":", zorder=1)
+            else:
+                ax.axvspan(start, end, facecolor="none", edgecolor=_FAULT, hatch="//",
+                           lw=0.0, alpha=0.5, zorder=1)
+        axes[0].text(start, 1.0, f" {ev['label']}", transform=axes[0].get_xaxis_transform(),
+                     va="bottom", ha="left", fontsize=7, color=_FAULT, clip_on=False)
 
 
 def _legend(ax, ncols: int = 4) -> None:
@@ -96,11 +113,13 @@ def _engaged_only(rec: Records, values: np.ndarray) -> np.ndarray:
     return out
 
 
-def plot_tracking_error(rec: Records, period_s: float, path: Path) -> Path:
-    """|x_s − x_m| (mm) and the components of Δx (mm), common frame, engaged ticks."""
+def plot_tracking_error(rec: Records, period_s: float, path: Path, events=()) -> Path:
+    """|x_s − x_m| (mm) and the components of Δx (mm), common frame, engaged ticks; a
+    scenario's ``events`` as hatched bands."""
     t, a = _time(rec, period_s), rec.arrays
     fig, (ax0, ax1) = _figure(2)
     _shade_phases([ax0, ax1], t, rec.phase)
+    _shade_events([ax0, ax1], events, period_s)
     err = _engaged_only(rec, np.linalg.norm(a["x_s"] - a["x_m"], axis=1) * 1e3)
     ax0.plot(t, err, color="k", lw=1.0, label="|x_s − x_m|, slave tool to mapped master tool")
     ax0.set_ylabel("position error (mm)")
@@ -125,12 +144,13 @@ def _deps_from_deg(d):
     return np.sin(np.radians(d) / 2.0)
 
 
-def plot_orientation_error(rec: Records, period_s: float, path: Path) -> Path:
+def plot_orientation_error(rec: Records, period_s: float, path: Path, events=()) -> Path:
     """Components of δε̂ (eq. 15) and its norm, engaged ticks; right axis: the angle
     between the tools, 2·asin|δε̂| (deg)."""
     t, a = _time(rec, period_s), rec.arrays
     fig, (ax,) = _figure(1, height_per_row=3.0)
     _shade_phases([ax], t, rec.phase)
+    _shade_events([ax], events, period_s)
     for i in range(3):
         ax.plot(t, _engaged_only(rec, a["e_s"][:, 3 + i]), lw=0.9, color=_RGB[i],
                 label=f"δε̂{i + 1}")
@@ -146,11 +166,13 @@ def plot_orientation_error(rec: Records, period_s: float, path: Path) -> Path:
     return _save(fig, path)
 
 
-def plot_forces(rec: Records, period_s: float, force_scale: float, path: Path) -> Path:
+def plot_forces(rec: Records, period_s: float, force_scale: float, path: Path,
+                events=()) -> Path:
     """Operator force |F_hand| against α·s·|F_contact| (eq. 31), and the contact force."""
     t, a = _time(rec, period_s), rec.arrays
     fig, (ax0, ax1) = _figure(2)
     _shade_phases([ax0, ax1], t, rec.phase)
+    _shade_events([ax0, ax1], events, period_s)
     ax0.plot(t, np.linalg.norm(a["hand_wrench_m"][:, :3], axis=1), lw=1.0, color=_MASTER,
              label="|F_hand|, operator on the master")
     ax0.plot(t, force_scale * np.linalg.norm(a["wrench_s"][:, :3], axis=1), lw=1.0,

@@ -97,16 +97,18 @@ def report(path_rrd_or_run_dir: str | Path, out_dir: str | Path, config=None,
         raise ValueError(f"{rrd}: no /run/config in the recording; pass config=")
     rec = recording.records
     summary = build_summary(rec, config, _loops(recording), _rejected(recording))
-    summary["verdict"] = verdict(summary, scenario if scenario is not None
-                                 else find_scenario(rrd))
+    if scenario is None:
+        scenario = find_scenario(rrd)
+    summary["verdict"] = verdict(summary, scenario)
+    events = (scenario or {}).get("events") or []  # the fault windows, shaded in the plots
     summary_json = out / "summary.json"
     write_summary(summary, summary_json)
     period = 1.0 / config.run.rate_hz
     images = [
-        plots.plot_tracking_error(rec, period, out / "tracking_error.png"),
+        plots.plot_tracking_error(rec, period, out / "tracking_error.png", events),
         plots.plot_forces(rec, period, metrics_context(config).force_scale,
-                          out / "forces.png"),
-        plots.plot_orientation_error(rec, period, out / "orientation_error.png"),
+                          out / "forces.png", events),
+        plots.plot_orientation_error(rec, period, out / "orientation_error.png", events),
     ]
     timing = plots.plot_loop_timing(recording.loops, out / "loop_timing.png", period,
                                     config.run.clock)

@@ -234,3 +234,37 @@ def test_any_other_runs_report_takes_the_demo_bounds_as_the_verdict(run_dir, tmp
     assert [i["name"] for i in v["items"]] == failures
     word = "PASSED" if not failures else "FAILED"
     assert f"Verdict: {word} (the demo's bounds" in result.markdown.read_text()
+
+
+def test_report_plots_mark_the_fault_windows_of_a_scenario(run_dir, tmp_path, monkeypatch):
+    """A scenario result beside the recording: its timeline entries become hatched bands
+    with their labels in the tracking, force and orientation plots."""
+    from dashboards import plots
+
+    _, _, out = run_dir
+    events = [{"label": "blackout", "start": 300, "end": 500},
+              {"label": "kill slave", "start": 900, "end": None}]
+    drawn: list = []
+    real = plots._shade_events
+
+    def spy(axes, evs, period_s):
+        real(axes, evs, period_s)
+        drawn.append([t.get_text().strip() for t in axes[0].texts])
+
+    monkeypatch.setattr(plots, "_shade_events", spy)
+    scenario = {"scenario": "x", "passed": True, "assertions": [], "events": events}
+    report(out, tmp_path / "rep", scenario=scenario)
+    assert drawn == [["blackout", "kill slave"]] * 3
+
+
+def test_shaded_events_are_bands_and_lines_on_every_axis():
+    from dashboards import plots
+
+    _fig, axes = plots.new_figure(2)
+    plots._shade_events(axes, [{"label": "stall", "start": 100, "end": 160},
+                               {"label": "kill", "start": 400, "end": None}], 0.001)
+    for ax in axes:
+        (band,) = [p for p in ax.patches if p.get_hatch() == "//"]
+        x0, x1 = band.get_x(), band.get_x() + band.get_width()
+        assert (x0, x1) == pytest.approx((0.1, 0.16))
+        assert [line.get_xdata()[0] for line in ax.lines] == [pytest.approx(0.4)]

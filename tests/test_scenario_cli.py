@@ -78,6 +78,12 @@ def test_run_all_runs_the_named_library_scenarios_and_reports_each(tmp_path):
     assert "1/1 scenarios passed" in result.output
     (entry,) = json.loads(out.read_text())
     assert entry["scenario"] == "delay_rtt50_default_watchdog" and entry["passed"] is True
+    # its timeline in ticks, which the report shades in its plots
+    from services.scenario import load_scenario
+
+    timeline = load_scenario("delay_rtt50_default_watchdog").timeline
+    assert [e["label"] for e in entry["events"]] == [t.label for t in timeline]
+    assert all(e["end"] is None or 0 <= e["start"] <= e["end"] for e in entry["events"])
 
 
 def test_run_all_refuses_an_unknown_name_and_a_bad_clock():

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from services.config import with_updates
@@ -36,6 +36,8 @@ class ScenarioResult:
     assertions: list[AssertionResult]
     fault_log: list[dict] = field(default_factory=list)
     figures: dict = field(default_factory=dict)
+    #: The timeline's entries in ticks: ``{"label", "start", "end"}`` (``end`` None: a kill).
+    events: list[dict] = field(default_factory=list)
 
     @property
     def passed(self) -> bool:
@@ -43,7 +45,7 @@ class ScenarioResult:
 
     def as_json(self) -> dict:
         """``{"scenario", "passed", "assertions": [...], "summary", "figures", "faults",
-        "wall_s"}``."""
+        "events", "wall_s"}``."""
         return {
             "scenario": self.scenario.name,
             "passed": self.passed,
@@ -51,6 +53,7 @@ class ScenarioResult:
             "summary": self.summary,
             "figures": self.figures,
             "faults": self.fault_log,
+            "events": self.events,
             "wall_s": round(self.run.wall_s, 2),
         }
 
@@ -89,7 +92,9 @@ def run_scenario(
     summary = build_summary(run.records, config, loops, rejected)
     ctx = RunContext(scenario, config, run, summary, log)
     results = [a.evaluate_on(ctx) for a in scenario.assertions]
-    result = ScenarioResult(scenario, config, run, summary, results, log, figures(ctx))
+    events = [asdict(ctx.event(entry.label)) for entry in scenario.timeline]
+    result = ScenarioResult(scenario, config, run, summary, results, log, figures(ctx),
+                            events)
     for sink in sinks:
         sink(result)
     return result
