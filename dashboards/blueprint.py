@@ -3,11 +3,12 @@
 Top row: the two sites side by side, each in its own 3D view because the master's and the
 slave's bases are separate worlds: the Kraft master with the operator's target (master base
 frame), and the iiwa slave with the table, the wall, its tool frame and the master's tool
-mapped into the common frame. Bottom row: tabs of time series (position error in mm,
-orientation error in degrees and as δε̂, operator force against the scaled contact force,
-hand and contact force components, joint torques; safety states, gains, Lyapunov value,
-loop timing, peer sample age) and the text log of transitions, rejections and recorder
-events. Every view's name says its unit (and frame); every series is named and coloured
+mapped into the common frame. Bottom: a grid where what the mission names is visible
+without a click — position error (mm), δε̂ (eq. 15), operator force against the scaled
+contact force, safety states, both sides' joint torques, loop timing — and one tab group
+for the rest (orientation angle, hand and contact force components, gains, Lyapunov value,
+peer sample age, the text log of transitions, rejections and recorder events). Every
+view's name says its unit (and frame); every series is named and coloured
 (:mod:`services.recorder.series`); the time axis is ``sim_time`` in seconds.
 
 Entity paths come from :mod:`services.recorder.paths`; the blueprint is sent inside the
@@ -139,15 +140,12 @@ def event_log_view() -> rrb.TextLogView:
 
 def teleop_blueprint() -> rrb.Blueprint:
     """The whole dashboard (see the module docstring)."""
-    plots = rrb.Horizontal(
-        rrb.Tabs(tracking_error_view(), orientation_angle_view(), orientation_error_view(),
-                 name="Tracking"),
-        rrb.Tabs(force_view(), hand_force_view(), contact_force_view(), torque_view("master"),
-                 torque_view("slave"), name="Forces"),
-        rrb.Tabs(states_view(), gains_view(), lyapunov_view(), loop_timing_view(),
-                 rtt_view(), name="System"),
-        event_log_view(),
-        column_shares=[3, 3, 3, 2],
+    more = rrb.Tabs(orientation_angle_view(), hand_force_view(), contact_force_view(),
+                    gains_view(), lyapunov_view(), rtt_view(), event_log_view(), name="More")
+    plots = rrb.Grid(
+        tracking_error_view(), orientation_error_view(), force_view(), states_view(),
+        torque_view("master"), torque_view("slave"), loop_timing_view(), more,
+        grid_columns=4, name="Tracking, δε̂, forces, torques, loop timing",
     )
     return rrb.Blueprint(
         rrb.Vertical(rrb.Horizontal(master_view(), slave_view()), plots, row_shares=[3, 2]),

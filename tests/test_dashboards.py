@@ -268,3 +268,22 @@ def test_shaded_events_are_bands_and_lines_on_every_axis():
         x0, x1 = band.get_x(), band.get_x() + band.get_width()
         assert (x0, x1) == pytest.approx((0.1, 0.16))
         assert [line.get_xdata()[0] for line in ax.lines] == [pytest.approx(0.4)]
+
+
+def test_what_the_mission_names_is_visible_without_a_click():
+    """Poses (both 3D views), δε̂, torques and loop timing sit in no tab group."""
+    import rerun.blueprint as rrb
+
+    def walk(container, in_tabs=False):
+        for item in container.contents:
+            if hasattr(item, "origin"):
+                yield item, in_tabs
+            else:
+                yield from walk(item, in_tabs or isinstance(item, rrb.Tabs))
+
+    shown = {str(view.name): tabbed for view, tabbed in walk(teleop_blueprint().root_container)}
+    must = ["Master site (master base frame)", "Slave site (common frame)",
+            "Position error slave − master (mm)", "δε̂, eq. 15 (unitless, |δε̂| = sin θ/2)",
+            "Joint torques, master (N·m)", "Joint torques, slave (N·m)",
+            "Loop period and compute time (µs)", "Safety states and operator phase"]
+    assert {name: shown.get(name) for name in must} == dict.fromkeys(must, False)
