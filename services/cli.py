@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 import teleop_core
-from services.cli_choices import Clock, Orientation, Scenario, Viewer, plain
+from services.cli_choices import Clock, Orientation, Scenario, Site, Viewer, plain
 
 app = typer.Typer(
     name="teleop",
@@ -254,12 +254,21 @@ def up(
     summary_json: SummaryOpt = None,
     record: RecordOpt = None,
     viewer: ViewerOpt = None,
+    site: Annotated[Site | None, typer.Option(
+        "--site", help="Start one site of a two-site cell: its router and its two services "
+                       "(the config's sites.operator / sites.remote tables).")] = None,
 ) -> None:
     """Start the four services as separate OS processes on loopback and stream their logs.
 
-    No router; all are stopped on Ctrl-C or when one dies.
+    No router; all are stopped on Ctrl-C or when one dies. With --site: only that site's
+    router and two services, as the config's sites.operator and sites.remote tables say
+    (two terminals or two machines, one cell file).
     """
     cfg = _load(config, sets, **{"run.clock": clock, "run.scenario": scenario})
+    if site is not None:
+        from services.deploy.sites import run_site
+
+        raise typer.Exit(run_site(cfg, plain(site), echo=typer.echo))
     cfg, _ = _with_recording(cfg, record, viewer, default_dir=False)
     _networked(cfg, summary_json, echo_logs=True)
 

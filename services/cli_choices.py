@@ -9,7 +9,7 @@ from enum import StrEnum
 
 from sim_hw.scenarios import SCENARIOS
 
-__all__ = ["Clock", "Orientation", "Scenario", "Viewer", "plain"]
+__all__ = ["Clock", "Orientation", "Scenario", "Site", "Viewer", "plain"]
 
 #: The operator scenarios of sim_hw.scenarios.
 Scenario = StrEnum("Scenario", {name: name for name in SCENARIOS})
@@ -23,6 +23,11 @@ class Orientation(StrEnum):
 class Clock(StrEnum):
     sim = "sim"
     realtime = "realtime"
+
+
+class Site(StrEnum):
+    operator = "operator"
+    remote = "remote"
 
 
 class Viewer(StrEnum):

@@ -33,6 +33,7 @@ from pydantic import (
 
 from services import config_bounds
 from services.config_bounds import MAX_RUN_TICKS, MAX_WAIT_S
+from services.deploy.sites import SitesConfig
 from services.faults import Impairment
 from services.recorder.sink_config import SinkConfig
 from services.transport import ZenohConfig
@@ -204,6 +205,8 @@ class CellConfig(BaseModel):
     slave_site: SlaveSiteConfig = Field(default_factory=SlaveSiteConfig)
     transport: ZenohConfig = Field(default_factory=ZenohConfig)
     recorder: RecorderConfig = Field(default_factory=RecorderConfig)
+    #: The two sites' routers (``teleop up --site``; services.deploy.sites).
+    sites: SitesConfig = Field(default_factory=SitesConfig)
     #: Network impairments and process faults (services.faults; bounded by
     #: services.config_bounds: ticks within the longest run, delays within a minute).
     impairments: list[Impairment] = Field(default_factory=list)
