@@ -15,24 +15,10 @@ __all__ = ["Clock", "Orientation", "Scenario", "Site", "Viewer", "plain"]
 Scenario = StrEnum("Scenario", {name: name for name in SCENARIOS})
 
 
-class Orientation(StrEnum):
-    euler_params = "euler_params"
-    euler_zyz = "euler_zyz"
-
-
-class Clock(StrEnum):
-    sim = "sim"
-    realtime = "realtime"
-
-
-class Site(StrEnum):
-    operator = "operator"
-    remote = "remote"
-
-
-class Viewer(StrEnum):
-    spawn = "spawn"
-    web = "web"
+Orientation = StrEnum("Orientation", ["euler_params", "euler_zyz"])
+Clock = StrEnum("Clock", ["sim", "realtime"])
+Site = StrEnum("Site", ["operator", "remote"])
+Viewer = StrEnum("Viewer", ["spawn", "web"])
 
 
 def plain(value):

@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 import urllib.request
 import uuid
 
@@ -43,7 +42,6 @@ def test_demo_with_the_web_viewer_prints_it_and_keeps_serving_until_ctrl_c(tmp_p
         assert serving.wait(180), "\n".join(lines[-30:])
         page = urllib.request.urlopen(f"http://127.0.0.1:{web}/", timeout=10)
         assert page.status == 200
-        time.sleep(0.5)
         proc.send_signal(signal.SIGINT)
         assert proc.wait(30) in (0, 1), "\n".join(lines[-30:])  # 1: a metric out of bounds
     finally:

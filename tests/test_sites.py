@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 import uuid
 
 import pytest
@@ -47,9 +46,7 @@ def test_the_site_configs_follow_the_cell_file(tmp_path):
 
 def test_two_sites_from_one_file_run_the_cell_together(tmp_path):
     path = _cell_file(tmp_path)
-    operator = _up(path, "operator")
-    time.sleep(1.0)  # a user starting the second terminal
-    remote = _up(path, "remote")
+    operator, remote = _up(path, "operator"), _up(path, "remote")  # two terminals
     outs = {name: proc.communicate(timeout=200)[0]
             for name, proc in (("operator", operator), ("remote", remote))}
     for name, proc in (("operator", operator), ("remote", remote)):

@@ -62,6 +62,7 @@ class Inbox:
         self._release = getattr(channel, "release", None)  # a realtime delaying channel
         self._source = source
         self._wait_until: float | None = None
+        self._extra_ticks = 0
 
     def __call__(self, payload: bytes) -> None:
         if self._channel is None:
@@ -76,12 +77,16 @@ class Inbox:
         # sender paused for longer is taken back after its 5th message (a resync, logged),
         # and the four held until then are delivered first (lockstep needs every tick's).
         with self._lock:
+            self._extra_ticks = extra_ticks  # for _put_released (no closure per message)
             msg = receive(payload, self.filter, self.counters, now_ns=None,
-                          on_resync=self._on_resync,
-                          on_release=lambda held: self.box.put((time.monotonic_ns(), held,
-                                                                extra_ticks)))
+                          on_resync=self._on_resync, on_release=self._put_released)
         if msg is not None:
             self.box.put((time.monotonic_ns(), msg, extra_ticks))
+
+    def _put_released(self, held) -> None:
+        """A message the filter held for a new track, delivered once the track is confirmed
+        (called inside :meth:`deliver`, under its lock)."""
+        self.box.put((time.monotonic_ns(), held, self._extra_ticks))
 
     def pump(self, first: bytes | None = None) -> None:
         """Decode ``first`` (a payload already received) and what Zenoh kept for this inbox
