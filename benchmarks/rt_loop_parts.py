@@ -25,6 +25,7 @@ import numpy as np
 from services.config import load_config
 from services.local import run_reference
 from services.nodes import build
+from services.records import passivity_row
 from services.telemetry import LOOP_FIELD, TelemetryWriter, phase_code
 from services.wire import StreamPublisher, joint_state_msg, pose_msg, torque_msg
 from teleop_core.messages import (
@@ -131,11 +132,13 @@ def measure(ticks: int, paced: bool) -> dict[str, dict[str, float]]:
             with timer(side, "telemetry row"):
                 if side == "master":
                     tel.add(k, tau_m=out.tau, x_m=own.position_m, eps_m=own.eps,
-                            state_m=int(d.state), gain_m=d.gain_scale, age_m=1, **loop)
+                            state_m=int(d.state), gain_m=d.gain_scale, age_m=1,
+                            passivity_m=passivity_row(out.control.passivity), **loop)
                 else:
                     e = out.control.error.e if out.control.error is not None else np.zeros(6)
                     tel.add(k, tau_s=out.tau, x_s=own.position_m, eps_s=own.eps, e_s=e,
-                            state_s=int(d.state), gain_s=d.gain_scale, age_s=1, **loop)
+                            state_s=int(d.state), gain_s=d.gain_scale, age_s=1,
+                            passivity_s=passivity_row(out.control.passivity), **loop)
     for arm in arms.values():
         arm.arm.close()
     nodes["slave"].dynamics.close()

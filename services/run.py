@@ -10,6 +10,7 @@ import argparse
 import logging
 import os
 import sys
+import traceback
 
 from services.config import ConfigError, load_config
 from services.procs import EXTRA_SERVICES, SERVICES
@@ -66,5 +67,21 @@ def _exit_now(code: int) -> None:
     os._exit(code)
 
 
+def _main_then_exit() -> None:
+    """``main()``, then :func:`_exit_now` whatever happened: a service that raised once
+    its Zenoh session was open would otherwise never exit (zenoh-python's callback thread
+    is not a daemon), and ``teleop demo`` would wait for it until its timeout."""
+    try:
+        code = main()
+    except SystemExit as exc:  # argparse
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    except KeyboardInterrupt:
+        code = 130
+    except BaseException:
+        traceback.print_exc()
+        code = 1
+    _exit_now(code)
+
+
 if __name__ == "__main__":
-    _exit_now(main())
+    _main_then_exit()

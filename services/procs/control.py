@@ -170,7 +170,7 @@ def main(config, name: str) -> int:
     torque_pub = rt.publisher(rt.side, "hw/torque_cmd")
     pose_pub = rt.publisher(rt.side, "pose")
     stats = LoopStats(None if lockstep else period_ns)
-    hold = None if lockstep else enter_realtime(config.run, name)
+    hold = None if lockstep else enter_realtime(config.run, name, config.transport.site_link)
     rt.wait_for(required_services(config), config.run.startup_timeout_s)
     for pub in (torque_pub, pose_pub):
         pub.wait_matched(config.run.startup_timeout_s)

@@ -172,7 +172,8 @@ def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock)
     period_ns = clock.period_ns
     watchdog = rt.config.run.hw_watchdog_ticks
     last_cmd_tick, latest = -(10**9), None
-    hold = enter_realtime(rt.config.run, rt.name)  # first: its gc.collect() takes a while
+    # First: its gc.collect() takes a while.
+    hold = enter_realtime(rt.config.run, rt.name, rt.config.transport.site_link)
     try:
         epoch = clock.agree(rt.config.run.startup_timeout_s)
         first = first_tick(epoch, time.time_ns(), period_ns)

@@ -113,21 +113,26 @@ def set_affinity(cpus: list[int] | None) -> set[int] | None:
 
 #: Nice value of Zenoh's runtime threads in a realtime service whose loop is not FIFO.
 ZENOH_THREAD_NICE = -10
-#: With a FIFO loop, Zenoh's threads run FIFO this many levels below it.
-ZENOH_BELOW_LOOP = 10
+#: With a FIFO loop, Zenoh's threads run FIFO this many levels from it, by site link
+#: (``transport.site_link``). On ``"unix"`` Zenoh carries only what crosses sites (poses,
+#: the site clock, telemetry): one level above the loop, the poses never wait for a busy
+#: loop (below it, a site at the limit of its CPU held the poses back for 0.5-2.4 s; above
+#: it, ≤ 66 ms; docs/performance.md). On ``"zenoh"`` every joint state and torque passes
+#: the threads too: ten levels below, as above it each tick was ~50 % dearer.
+ZENOH_LEVELS_FROM_LOOP = {"unix": 1, "zenoh": -10}
 
 
-def zenoh_thread_priority(loop_prio: int | None) -> int | None:
-    """FIFO priority of a realtime service's Zenoh threads: below its loop (never above:
-    there they preempt the loop mid-tick, and ticks got ~50 % dearer), None without one."""
+def zenoh_thread_priority(loop_prio: int | None, site_link: str = "unix") -> int | None:
+    """FIFO priority of a realtime service's Zenoh threads (see
+    :data:`ZENOH_LEVELS_FROM_LOOP`), None without a FIFO loop."""
     if loop_prio is None:
         return None
-    return max(1, loop_prio - ZENOH_BELOW_LOOP)
+    return min(99, max(1, loop_prio + ZENOH_LEVELS_FROM_LOOP[site_link]))
 
 
 def _favour_zenoh_threads(fifo_priority: int | None) -> None:
-    """Zenoh's threads carry every sample in and out. Beside a FIFO loop they run FIFO just
-    below it, so that nothing outside the realtime set delays a control sample: the
+    """Zenoh's threads carry every sample in and out. Beside a FIFO loop they run FIFO
+    (:func:`zenoh_thread_priority`), so that nothing outside the realtime set delays a control sample: the
     kernel's autogroups give every other session as much CPU as this one whatever its nice
     value, and a niced CPU-bound process elsewhere delayed the cell's poses by ~200 ms with
     the threads at nice −10 (docs/performance.md). Without a FIFO loop: nice −10."""
@@ -167,8 +172,9 @@ def loop_priority(run_config, service: str) -> int | None:
     return max(prio - 1, 1)
 
 
-def enter_realtime(run_config, service: str) -> RealtimeHold:
-    """Apply ``run_config``'s realtime requests for ``service`` to this process.
+def enter_realtime(run_config, service: str, site_link: str = "unix") -> RealtimeHold:
+    """Apply ``run_config``'s realtime requests for ``service`` to this process
+    (``site_link``: the cell's ``transport.site_link``, which places Zenoh's threads).
 
     Also freezes the garbage collector's view of everything allocated so far
     (``gc.freeze()``): the loop's collections then never walk the start-up heap.
@@ -178,7 +184,7 @@ def enter_realtime(run_config, service: str) -> RealtimeHold:
     hold.dma_fd = hold_cpu_dma_latency(run_config.cpu_dma_latency_us)
     prio = loop_priority(run_config, service)
     hold.priority = try_realtime_priority(prio)
-    _favour_zenoh_threads(zenoh_thread_priority(prio) if hold.priority else None)
+    _favour_zenoh_threads(zenoh_thread_priority(prio, site_link) if hold.priority else None)
     gc.collect()
     gc.freeze()
     log.info("%s: realtime %s", service, hold.describe())

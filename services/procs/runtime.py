@@ -17,6 +17,12 @@ from services.procs import EXTRA_SERVICES, SERVICES, SIDE_OF
 from services.procs.channels import channel_for
 from services.telemetry import TelemetryWriter
 from services.transport import FifoMailbox, LatestMailbox, PolledSubscription, Transport
+from services.transport.site_link import (
+    SiteLinkPublisher,
+    SiteLinkSource,
+    default_dir,
+    socket_path,
+)
 from services.wire import StreamPublisher
 from teleop_core.messages import RejectionCounters, StreamFilter, receive
 
@@ -194,6 +200,7 @@ class ServiceRuntime:
         self.sender_id = f"{config.cell}/{name}"
         self.telemetry = None
         self._polled: list[Inbox] = []
+        self._site_links: list = []  # SiteLinkSource / SiteLinkPublisher, closed at the end
         self._waker = threading.Thread(target=self._wake_loop, name="inbox-waker", daemon=True)
         self._waker_stop = threading.Event()
         if name in SERVICES:
@@ -212,7 +219,22 @@ class ServiceRuntime:
 
         install(self.stop, name=self.name, signals=(signal.SIGINT, signal.SIGTERM))
 
+    def _site_link(self, side: str, stream: str):
+        """The socket path of a site-local stream (``hw/...`` of this service's own side)
+        when the realtime site link is on (``transport.site_link = "unix"``), else None."""
+        cfg = self.config
+        if (cfg.run.clock != "realtime" or cfg.transport.site_link != "unix"
+                or side != self.side or not stream.startswith("hw/")):
+            return None
+        directory = cfg.transport.site_link_dir or default_dir()
+        return socket_path(directory, str(self.transport.key(side, stream)))
+
     def publisher(self, side: str, stream: str) -> StreamPublisher:
+        path = self._site_link(side, stream)
+        if path is not None:
+            pub = SiteLinkPublisher(path)
+            self._site_links.append(pub)
+            return StreamPublisher(pub, self.sender_id)
         return StreamPublisher(self.transport.publisher(self.transport.key(side, stream)),
                                self.sender_id)
 
@@ -227,7 +249,12 @@ class ServiceRuntime:
                           stream=f"{side}/{stream}")
             self.transport.subscribe(key, inbox)
             return inbox
-        source = self.transport.subscribe_polled(key)
+        path = self._site_link(side, stream)
+        if path is not None:
+            source = SiteLinkSource(path)
+            self._site_links.append(source)
+        else:
+            source = self.transport.subscribe_polled(key)
         inbox = Inbox(expected_type, self.counters, fifo, expected, channel=channel,
                       source=source, stream=f"{side}/{stream}")
         self._polled.append(inbox)
@@ -276,5 +303,7 @@ class ServiceRuntime:
                 time.sleep(0.25)
         finally:
             self._waker_stop.set()
+            for link in self._site_links:
+                link.undeclare()
             self._token.undeclare()
             self.transport.close()
