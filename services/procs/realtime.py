@@ -131,11 +131,12 @@ def zenoh_thread_priority(loop_prio: int | None, site_link: str = "unix") -> int
 
 
 def _favour_zenoh_threads(fifo_priority: int | None) -> None:
-    """Zenoh's threads carry every sample in and out. Beside a FIFO loop they run FIFO
-    (:func:`zenoh_thread_priority`), so that nothing outside the realtime set delays a control sample: the
-    kernel's autogroups give every other session as much CPU as this one whatever its nice
-    value, and a niced CPU-bound process elsewhere delayed the cell's poses by ~200 ms with
-    the threads at nice −10 (docs/performance.md). Without a FIFO loop: nice −10."""
+    """Zenoh's threads carry the samples in and out. Beside a FIFO loop they run FIFO
+    (:func:`zenoh_thread_priority`), so that nothing outside the realtime set delays a
+    control sample: the kernel's autogroups give every other session as much CPU as this
+    one whatever its nice value, and a niced CPU-bound process elsewhere delayed the cell's
+    poses by ~200 ms with the threads at nice −10 (docs/performance.md). Without a FIFO
+    loop: nice −10."""
     for tid, comm in _threads():
         if comm.startswith(("app-", "rx-", "tx-", "acc-", "net-")):
             try:
