@@ -63,13 +63,16 @@ class Transition:
 
 @dataclass
 class Records:
-    """Arrays of ``n`` rows; ``phase`` holds the operator script's label of every tick."""
+    """Arrays of ``n`` rows; ``phase`` holds the operator script's label of every tick;
+    ``present`` is False at the ticks whose row some service never produced (a realtime loop
+    that skipped it: its fields are zeros there), True everywhere else."""
 
     n: int
     dof_m: int
     dof_s: int
     arrays: dict[str, np.ndarray] = field(init=False)
     phase: np.ndarray = field(init=False)
+    present: np.ndarray = field(init=False)
     transitions: list[Transition] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -78,6 +81,7 @@ class Records:
             for name, (shape, dtype) in record_fields(self.dof_m, self.dof_s).items()
         }
         self.phase = np.empty(self.n, dtype=object)
+        self.present = np.ones(self.n, dtype=bool)
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.arrays[name]
@@ -88,6 +92,7 @@ class Records:
         for name, arr in self.arrays.items():
             out.arrays[name] = arr[:n].copy()
         out.phase = self.phase[:n].copy()
+        out.present = self.present[:n].copy()
         return out
 
     def equal(self, other: Records) -> list[str]:

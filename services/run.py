@@ -18,8 +18,23 @@ from services.procs import EXTRA_SERVICES, SERVICES
 __all__ = ["main", "run_service"]
 
 
+#: Exit code of a service whose lockstep run cannot go on (``LockstepStuck``).
+EXIT_STUCK = 3
+
+
 def run_service(name: str, config) -> int:
-    """Dispatch to the service's typed ``main(config, name)``."""
+    """Dispatch to the service's typed ``main(config, name)``; a lockstep run that cannot go
+    on (``services.procs.runtime.LockstepStuck``) is logged and exits :data:`EXIT_STUCK`."""
+    from services.procs.runtime import LockstepStuck
+
+    try:
+        return _dispatch(name, config)
+    except LockstepStuck as exc:
+        logging.getLogger("services.run").error("%s", exc)
+        return EXIT_STUCK
+
+
+def _dispatch(name: str, config) -> int:
     if name in ("master-hw", "slave-hw"):
         from services.procs.hw import main as hw_main
 

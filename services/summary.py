@@ -2,7 +2,7 @@
 
 JSON layout (stable; tests and the report read it)::
 
-    {"scenario", "clock", "ticks",
+    {"scenario", "clock", "ticks", "missing_ticks",
      "metrics": {position_rms_mm, orientation_rms, force_reflection_error_pct,
                  max_abs_torque_master, max_abs_torque_slave, elbow_rms_mm,
                  lyapunov_max_increase},
@@ -125,16 +125,24 @@ def loop_stats(name: str, compute_ns, period_ns=None, deadline_ns=None) -> dict:
     }
 
 
+#: The phase label the metrics see at ticks a service skipped (``Records.present``): no
+#: metric's phase, so their zero-filled fields enter none (in realtime a skipped
+#: controller tick left x = 0 in the rows, and L jumped by ~150 J at each).
+MISSING_PHASE = "missing"
+
+
 def build_summary(rec: Records, config, loops: dict, rejected: dict | None = None) -> dict:
-    release = np.nonzero(rec.phase == "release")[0]
+    phase = np.where(rec.present, rec.phase, MISSING_PHASE)
+    release = np.nonzero(phase == "release")[0]
     rise = None
     if release.size > 1:
         rise = _max_rise(lyapunov_series(rec, config, release))
-    metrics = compute_metrics(rec.arrays, rec.phase, metrics_context(config), rise)
+    metrics = compute_metrics(rec.arrays, phase, metrics_context(config), rise)
     return {
         "scenario": config.run.scenario,
         "clock": config.run.clock,
         "ticks": rec.n,
+        "missing_ticks": int(np.count_nonzero(~rec.present)),  # left out of every metric
         "metrics": metrics,
         "loops": loops,
         "rejected": rejected or {},

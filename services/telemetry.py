@@ -233,6 +233,7 @@ class RecordAssembler:
 
     def finish(self) -> Records:
         self.records.phase[:] = np.array(PHASES, dtype=object)[self._phase]
+        self.records.present[:] = np.logical_and.reduce(list(self.filled.values()))
         self.records.transitions.sort(key=lambda t: (t.tick, t.side != "master"))
         return self.records
 

@@ -12,7 +12,7 @@ import time
 import traceback
 from collections.abc import Callable
 
-from services.bench import codec, e2e, realtime, reference, tick, zenoh_raw
+from services.bench import codec, e2e, floor, realtime, reference, tick, zenoh_raw
 from services.bench.result import machine_info
 
 __all__ = ["ENTRIES", "GROUPS", "resolve", "run_all"]
@@ -24,6 +24,7 @@ GROUPS: dict[str, tuple[Callable[[bool, dict], dict[str, dict]], tuple[str, ...]
     "codec": (codec.bench, ("codec",)),
     "zenoh": (zenoh_raw.bench, ("zenoh_raw_rtt",)),
     "e2e": (e2e.bench, ("e2e_network_hop", "e2e_slave_compute")),
+    "floor": (floor.bench, ("transport_floor_cores",)),
     "realtime": (realtime.bench, ("realtime_period_error", "realtime_deadline_misses",
                                    "realtime_cell_cpu_cores", "realtime_pose_to_torque")),
 }

@@ -112,6 +112,7 @@ def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool, resender: _Resen
     hardware is gone. A late (frozen) hardware is waited for, with a warning: without its
     state there is nothing to control, and its own watchdog keeps the arm safe."""
     warn_at = time.monotonic() + rt.config.run.lockstep_timeout_s
+    mark = inbox.progress()
     while not rt.stop.is_set():
         if lockstep:
             resender.maybe()
@@ -122,8 +123,9 @@ def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool, resender: _Resen
             if not rt.alive(hw_name):
                 return None
             if time.monotonic() > warn_at:
-                rt.lockstep_timeout(f"joint state of tick {tick} from {hw_name}")
+                rt.lockstep_timeout(f"joint state of tick {tick} from {hw_name}", inbox, mark)
                 warn_at = time.monotonic() + rt.config.run.lockstep_timeout_s
+                mark = inbox.progress()
             inbox.wait(0.05)
     return None
 
@@ -134,13 +136,14 @@ def _wait_peer(rt, peers: _PeerBuffer, tick: int, peer_name: str, resender: _Res
     if tick < 0 or peers.lagging or peers.newest_tick < tick - 1:
         return
     deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
+    mark = peers.inbox.progress()
     while not rt.stop.is_set():
         resender.maybe()
         peers.pull()
         if peers.has(tick) or not rt.alive(peer_name):
             return
         if time.monotonic() > deadline:
-            rt.lockstep_timeout(f"peer pose of tick {tick} from {peer_name}")
+            rt.lockstep_timeout(f"peer pose of tick {tick} from {peer_name}", peers.inbox, mark)
             peers.lagging = True
             return
         peers.inbox.wait(0.05)

@@ -84,6 +84,7 @@ RESEND_S = 0.05
 def _lockstep_command(rt: ServiceRuntime, inbox, tick: int, controller: str, resend):
     deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
     next_resend = time.monotonic() + RESEND_S
+    mark = inbox.progress()
     while not rt.stop.is_set():
         if time.monotonic() > next_resend:
             resend()
@@ -97,7 +98,7 @@ def _lockstep_command(rt: ServiceRuntime, inbox, tick: int, controller: str, res
         if not rt.alive(controller):
             return None
         if time.monotonic() > deadline:
-            rt.lockstep_timeout(f"torque command of tick {tick} from {controller}")
+            rt.lockstep_timeout(f"torque command of tick {tick} from {controller}", inbox, mark)
             return None
         inbox.wait(0.05)
     return None
@@ -123,6 +124,7 @@ class _OtherSite:
         rt = self.rt
         deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
         next_resend = time.monotonic() + RESEND_S
+        mark = self.inbox.progress()
         while not rt.stop.is_set():
             if resend is not None and time.monotonic() > next_resend:
                 resend()
@@ -133,7 +135,8 @@ class _OtherSite:
             if self.tick >= tick - 1 or not rt.alive(self.hw):
                 return
             if time.monotonic() > deadline:
-                rt.lockstep_timeout(f"joint state of tick {tick - 1} from {self.hw}")
+                rt.lockstep_timeout(f"joint state of tick {tick - 1} from {self.hw}",
+                                    self.inbox, mark)
                 return
             self.inbox.wait(0.05)
 

@@ -26,9 +26,19 @@ from services.transport.site_link import (
 from services.wire import StreamPublisher
 from teleop_core.messages import RejectionCounters, StreamFilter, receive
 
-__all__ = ["Inbox", "ServiceRuntime"]
+__all__ = ["Inbox", "LockstepStuck", "ServiceRuntime"]
 
 log = logging.getLogger(__name__)
+
+
+def _nonzero(counts: dict[str, int]) -> dict[str, int]:
+    return {k: v for k, v in counts.items() if v}
+
+
+class LockstepStuck(RuntimeError):
+    """A lockstep wait ran out its timeout while its stream kept arriving and every
+    message of it was rejected: nothing that sender sends can be used, so the run cannot go
+    on (a frozen or gone sender, which sends nothing, is waited for instead)."""
 
 
 class Inbox:
@@ -69,6 +79,8 @@ class Inbox:
         self._source = source
         self._wait_until: float | None = None
         self._extra_ticks = 0
+        #: Payloads that yielded no message (rejected, or held for a candidate track).
+        self.refused = 0
 
     def __call__(self, payload: bytes) -> None:
         if self._channel is None:
@@ -88,6 +100,12 @@ class Inbox:
                           on_resync=self._on_resync, on_release=self._put_released)
         if msg is not None:
             self.box.put((time.monotonic_ns(), msg, extra_ticks))
+        else:
+            self.refused += 1
+
+    def progress(self) -> tuple[int, int]:
+        """``(refused, accepted)`` so far: a lockstep wait marks it when it starts."""
+        return self.refused, self.box.received
 
     def _put_released(self, held) -> None:
         """A message the filter held for a new track, delivered once the track is confirmed
@@ -268,10 +286,21 @@ class ServiceRuntime:
             for inbox in list(self._polled):
                 inbox.wake_if_due(now)
 
-    def lockstep_timeout(self, waited_for: str) -> None:
+    def lockstep_timeout(self, waited_for: str, inbox: Inbox | None = None,
+                         mark: tuple[int, int] | None = None) -> None:
         """Count and log a lockstep wait that ran out its timeout, naming what it waited
-        for (a stream and tick); the loop then goes on without it."""
+        for (a stream and tick); the loop then goes on without it. If ``inbox`` received
+        messages since ``mark`` (its :meth:`Inbox.progress` when the wait began) and
+        rejected every one, raise :class:`LockstepStuck` instead: the service exits 3."""
         self.lockstep_timeouts += 1
+        if inbox is not None and mark is not None:
+            refused, accepted = inbox.progress()
+            if refused > mark[0] and accepted == mark[1]:
+                raise LockstepStuck(
+                    f"{self.name}: no {waited_for} within the lockstep timeout "
+                    f"({self.config.run.lockstep_timeout_s:.1f} s): all {refused - mark[0]} "
+                    f"messages of {inbox.stream} that arrived meanwhile were rejected "
+                    f"(rejections so far: {_nonzero(self.counters.snapshot())}); the run cannot go on")
         log.warning("%s: no %s within the lockstep timeout (%.1f s); %d so far", self.name,
                     waited_for, self.config.run.lockstep_timeout_s, self.lockstep_timeouts)
 
