@@ -300,7 +300,8 @@ class ServiceRuntime:
                     f"{self.name}: no {waited_for} within the lockstep timeout "
                     f"({self.config.run.lockstep_timeout_s:.1f} s): all {refused - mark[0]} "
                     f"messages of {inbox.stream} that arrived meanwhile were rejected "
-                    f"(rejections so far: {_nonzero(self.counters.snapshot())}); the run cannot go on")
+                    f"(rejections so far: {_nonzero(self.counters.snapshot())}); "
+                    "the run cannot go on")
         log.warning("%s: no %s within the lockstep timeout (%.1f s); %d so far", self.name,
                     waited_for, self.config.run.lockstep_timeout_s, self.lockstep_timeouts)
 
