@@ -12,7 +12,7 @@ import uuid
 
 import pytest
 
-from services.procs.site_clock import EpochAgreement, first_tick
+from services.procs.site_clock import ANNOUNCE_S, EpochAgreement, first_tick
 from services.procs.timing import Pacer
 from teleop_core.messages import SiteClock
 
@@ -87,6 +87,8 @@ def test_both_realtime_hardware_loops_run_on_one_epoch():
     assert loops["master-hw"]["epoch_unix_ns"] == loops["slave-hw"]["epoch_unix_ns"]
     for loop in loops.values():
         assert loop["first_tick"] == 0
+        # While agreeing, each announces at 50 Hz (it ping-ponged at the link's RTT rate).
+        assert loop["clock_startup_hz"] <= 1.5 / ANNOUNCE_S
         assert loop["ticks"] + loop["skipped_ticks"] == 300
     assert run.rows["master-hw"] == loops["master-hw"]["ticks"]
 

@@ -201,7 +201,8 @@ def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock)
             arm.row(rt, tick, applied, stats.last())
     finally:
         hold.close()
-    return {"epoch_unix_ns": epoch, "first_tick": first, "skipped_ticks": pacer.skipped}
+    return {"epoch_unix_ns": epoch, "first_tick": first, "skipped_ticks": pacer.skipped,
+            "clock_startup_hz": clock.startup_rate_hz}
 
 
 def main(config, name: str) -> int:

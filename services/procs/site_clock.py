@@ -90,7 +90,9 @@ class SiteClockSync:
         now = time.time_ns()
         proposal = -(-(now + round(lead_s * 1e9)) // self.period_ns) * self.period_ns
         agreement = EpochAgreement(self.period_ns, proposal)
-        deadline = time.monotonic() + timeout_s
+        started = time.monotonic()
+        deadline = started + timeout_s
+        next_put, puts = started, 0
         while not self.rt.stop.is_set():
             item = self.inbox.take()
             if item is not None:
@@ -105,8 +107,13 @@ class SiteClockSync:
                             "starting on this site's own epoch", self.rt.name, timeout_s)
                 epoch = proposal
                 break
-            self._put(proposal, started=False)
-            self.inbox.wait(ANNOUNCE_S)
+            now = time.monotonic()
+            if now >= next_put:  # every ANNOUNCE_S, however often the other site's come
+                self._put(proposal, started=False)
+                next_put, puts = now + ANNOUNCE_S, puts + 1
+            self.inbox.wait(max(0.0, next_put - time.monotonic()))
+        #: How often this site announced while agreeing (docs/protocol.md: 50 Hz).
+        self.startup_rate_hz = puts / max(time.monotonic() - started, ANNOUNCE_S)
         self.epoch_ns = epoch if epoch is not None else proposal
         return self.epoch_ns
 
