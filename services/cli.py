@@ -10,6 +10,25 @@ import typer
 import teleop_core
 from services.cli_choices import Clock, Orientation, Scenario, Site, Viewer, plain
 
+
+def _flags_show_no_type() -> None:
+    """typer 0.29 writes ``<bool>`` in the type column of every flag (``--logs``,
+    ``--help``), as if it took a value: a flag's row shows no type."""
+    from typer.core import TyperOption
+
+    if getattr(TyperOption, "_teleop_flags", False):
+        return
+    shown = TyperOption.display_type_rich
+
+    def display_type_rich(self, ctx):
+        return None if self.is_flag and not self.count else shown(self, ctx)
+
+    TyperOption.display_type_rich = display_type_rich
+    TyperOption._teleop_flags = True
+
+
+_flags_show_no_type()
+
 app = typer.Typer(
     name="teleop",
     help="Networked force-reflecting teleoperation (master/slave over Zenoh, pybullet, Rerun).",

@@ -25,6 +25,12 @@ def test_help_prints_no_banner():
     assert not [b for b in BANNERS if b in out], out[:500]
 
 
+def test_flags_show_no_value_type_in_help():
+    out = _teleop("demo", "--help")
+    assert "--no-record" in out and "--logs" in out
+    assert "<bool>" not in out, out
+
+
 def test_a_reference_run_prints_no_banner(tmp_path):
     """``teleop sim`` builds both sites (three pybullet connections)."""
     config = tmp_path / "short.toml"
