@@ -1,0 +1,133 @@
+"""docs/protocol.md and the bytes agree: a decoder written from the document alone
+(this file imports nothing of ``teleop_core.messages`` nor ``services.telemetry``) decodes
+every sample of a captured real run, lockstep (all streams on Zenoh) and realtime (the site
+clock; the site-local pair is on the site link there).
+
+Sections used: §1 (streams and their types), §2b (CRC-32 trailer), §3 (header), §4
+(JointState, TorqueCommand, PeerPose), §5 (JSON bodies; SiteClock keys), §6 (enum values),
+§1 "Telemetry batches" (TLM1 frames).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+import zlib
+
+import pytest
+from transport_fixtures import unique_prefix
+
+from services.config import load_config
+from services.orchestrator import run_cell
+from services.transport import Transport, ZenohConfig
+
+HEADER = struct.Struct("<2sBBB3sQqQ32s")  # §3: 64 bytes
+STREAM_TYPES = {"hw/joint_state": 1, "hw/torque_cmd": 2, "pose": 3, "clock": 6}  # §1
+SAFETY_STATES = range(0, 7)  # §6: INIT .. ESTOP
+TORQUE_MODES = (1, 2, 3)  # §6: TORQUE, DAMP, ESTOP (0 is not a mode)
+JOINT_STATE_FLAG_BITS = 0b1111  # §6: WRENCH_VALID, AT_JOINT_LIMIT, FAULT, CLUTCH
+PEER_COMMAND_BITS = 0b111  # §6: ENGAGE_REQUEST, CLUTCH, ESTOP_REQUEST
+
+
+def _floats(buf: bytes, offset: int, count: int) -> list[float]:
+    values = list(struct.unpack_from(f"<{count}d", buf, offset))
+    assert all(math.isfinite(v) for v in values)
+    return values
+
+
+def decode_message(buf: bytes) -> dict:
+    """One message, as §2b-§5 describe it."""
+    body, (crc,) = buf[:-4], struct.unpack_from("<I", buf, len(buf) - 4)
+    assert zlib.crc32(body) == crc  # §2b
+    magic, version, type_id, slen, reserved, seq, tick, stamp, sid = HEADER.unpack_from(body)
+    assert (magic, version, reserved) == (b"TL", 2, bytes(3))
+    assert 1 <= slen <= 32 and sid[slen:] == bytes(32 - slen)
+    msg = {"type": type_id, "seq": seq, "tick": tick, "stamp_ns": stamp,
+           "sender": sid[:slen].decode("utf-8")}
+    assert seq >= 1 and tick >= 0
+    if type_id in (1, 2):  # §4.1, §4.2
+        dof, byte, rest = struct.unpack_from("<BB6s", body, 64)
+        assert 1 <= dof <= 16 and rest == bytes(6)
+        if type_id == 1:
+            assert len(body) == 120 + 16 * dof and byte & ~JOINT_STATE_FLAG_BITS == 0
+            values = _floats(body, 72, 2 * dof + 6)
+            msg.update(q=values[:dof], qd=values[dof:2 * dof], wrench=values[2 * dof:])
+        else:
+            assert len(body) == 72 + 8 * dof and byte in TORQUE_MODES
+            msg.update(tau=_floats(body, 72, dof))
+    elif type_id == 3:  # §4.3
+        assert len(body) == 248
+        echo_seq, echo_stamp, state, command, rest = struct.unpack_from("<QQBB6s", body, 64)
+        assert rest == bytes(6) and state in SAFETY_STATES and command & ~PEER_COMMAND_BITS == 0
+        assert echo_seq != 0 or echo_stamp == 0
+        values = _floats(body, 88, 20)
+        eps = values[3:7]
+        assert abs(math.sqrt(sum(e * e for e in eps)) - 1.0) <= 1e-3 and values[19] >= 0.0
+        msg.update(position_m=values[0:3], eps=eps, state=state, echo_seq=echo_seq)
+    elif type_id in (4, 5, 6):  # §5
+        (n,) = struct.unpack_from("<I", body, 64)
+        assert len(body) == 68 + n
+        obj = json.loads(body[68:].decode("utf-8"))
+        assert isinstance(obj, dict)
+        if type_id == 6:
+            assert {"epoch_unix_ns", "period_ns"} <= set(obj), obj
+        msg["body"] = obj
+    else:
+        raise AssertionError(f"type {type_id} is not in protocol.md")
+    return msg
+
+
+def decode_telemetry(buf: bytes) -> dict:
+    """A telemetry batch (protocol.md §1, "Telemetry batches")."""
+    assert buf[:4] == b"TLM1"
+    (h,) = struct.unpack_from("<I", buf, 4)
+    header = json.loads(buf[8:8 + h])
+    offset, n = 8 + h, header["n"]
+    sizes = {"float64": 8, "int64": 8, "int8": 1}
+    for _name, dtype, shape in header["fields"]:
+        offset += n * math.prod(shape) * sizes[dtype]
+    assert offset == len(buf)  # nothing after the arrays
+    return header
+
+
+def _capture(clock: str, ticks: int) -> list[tuple[str, bytes]]:
+    prefix = unique_prefix()
+    cfg = load_config(overrides={"run.clock": clock, "run.max_ticks": ticks,
+                                 "transport.prefix": prefix}, environ={})
+    samples: list[tuple[str, bytes]] = []
+    taps: list[Transport] = []
+
+    def tap(hub: str) -> None:  # before the services have started
+        tr = Transport(ZenohConfig(prefix=prefix, connect=[hub], listen=[])).open()
+        tr.subscribe(f"{prefix}/**", samples.append, with_key=True)
+        taps.append(tr)
+
+    try:
+        run = run_cell(cfg, timeout_s=120.0, on_start=tap)
+    finally:
+        for tr in taps:
+            tr.close()
+    assert run.ok, run.exit_codes
+    return [(key.removeprefix(f"{prefix}/{cfg.cell}/"), payload) for key, payload in samples]
+
+
+@pytest.mark.parametrize("clock, ticks", [("sim", 300), ("realtime", 600)])
+def test_every_captured_sample_decodes_as_the_document_says(clock, ticks):
+    samples = _capture(clock, ticks)
+    seen: dict[str, int] = {}
+    for key, payload in samples:
+        side, stream = key.split("/", 1)
+        if stream.startswith("telemetry/"):
+            header = decode_telemetry(payload)
+            assert header["service"] == stream.removeprefix("telemetry/")
+            seen["telemetry"] = seen.get("telemetry", 0) + 1
+            continue
+        msg = decode_message(payload)
+        assert msg["type"] == STREAM_TYPES[stream], key
+        assert msg["sender"].split("/")[-1].startswith(side)
+        seen[stream] = seen.get(stream, 0) + 1
+    expected = {"pose", "telemetry"} | ({"hw/joint_state", "hw/torque_cmd"} if clock == "sim"
+                                        else {"clock"})
+    assert expected <= set(seen), seen
+    assert seen["pose"] >= ticks  # both sides' poses, those after the tap joined
