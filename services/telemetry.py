@@ -1,6 +1,7 @@
 """Telemetry: each service's part of the per-tick records, published in batches.
 
-A batch is ``b"TLM1" | u32 header length | JSON header | raw array bytes``. The header names
+A batch is ``b"TLM2" | u32 header length | JSON header | raw array bytes | u32 CRC-32`` (the
+CRC of everything before it, as the messages' trailer: docs/protocol.md). The header names
 the service, the first tick, the row count, each field's dtype and row shape, and carries
 events (state transitions), and on the last batch the loop statistics and rejection
 counters; every batch carries the service's ``live`` counters (process CPU, rejections,
@@ -15,7 +16,9 @@ assemble :class:`~services.records.Records` from the batches (:class:`RecordAsse
 from __future__ import annotations
 
 import json
+import math
 import struct
+import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,7 +37,8 @@ __all__ = [
     "phase_code",
 ]
 
-MAGIC = b"TLM1"
+MAGIC = b"TLM2"
+_CRC = struct.Struct("<I")
 _DTYPES = {"float64", "int64", "int8"}
 _MAX_HEADER = 1 << 16
 
@@ -90,14 +94,18 @@ class TelemetryBatch:
         }
         h = json.dumps(header).encode()
         body = b"".join(np.ascontiguousarray(v).tobytes() for v in self.arrays.values())
-        return MAGIC + struct.pack("<I", len(h)) + h + body
+        data = MAGIC + struct.pack("<I", len(h)) + h + body
+        return data + _CRC.pack(zlib.crc32(data))
 
 
 def decode_batch(buf: bytes) -> TelemetryBatch:
     """Parse and validate a batch; ``ValueError`` with the reason otherwise."""
     buf = bytes(buf)
-    if len(buf) < 8 or buf[:4] != MAGIC:
+    if len(buf) < 12 or buf[:4] != MAGIC:
         raise ValueError("telemetry: bad magic")
+    if zlib.crc32(buf[:-4]) != _CRC.unpack_from(buf, len(buf) - 4)[0]:
+        raise ValueError("telemetry: checksum mismatch")
+    buf = buf[:-4]
     (hlen,) = struct.unpack_from("<I", buf, 4)
     if hlen > _MAX_HEADER or 8 + hlen > len(buf):
         raise ValueError("telemetry: bad header length")
@@ -114,7 +122,7 @@ def decode_batch(buf: bytes) -> TelemetryBatch:
     for name, dtype, shape in specs:
         if (name not in allowed and name != LOOP_FIELD) or dtype not in _DTYPES or len(shape) > 1:
             raise ValueError(f"telemetry: unexpected field {name!r} {dtype}")
-        size = n * int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize
+        size = n * math.prod(shape) * np.dtype(dtype).itemsize
         if offset + size > len(buf):
             raise ValueError("telemetry: truncated body")
         arr = np.frombuffer(buf, dtype=dtype, count=size // np.dtype(dtype).itemsize,

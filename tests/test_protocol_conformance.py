@@ -5,7 +5,7 @@ clock; the site-local pair is on the site link there).
 
 Sections used: §1 (streams and their types), §2b (CRC-32 trailer), §3 (header), §4
 (JointState, TorqueCommand, PeerPose), §5 (JSON bodies; SiteClock keys), §6 (enum values),
-§1 "Telemetry batches" (TLM1 frames).
+§1 "Telemetry batches" (TLM2 frames).
 """
 
 from __future__ import annotations
@@ -80,7 +80,9 @@ def decode_message(buf: bytes) -> dict:
 
 def decode_telemetry(buf: bytes) -> dict:
     """A telemetry batch (protocol.md §1, "Telemetry batches")."""
-    assert buf[:4] == b"TLM1"
+    assert buf[:4] == b"TLM2"
+    buf, (crc,) = buf[:-4], struct.unpack_from("<I", buf, len(buf) - 4)
+    assert zlib.crc32(buf) == crc
     (h,) = struct.unpack_from("<I", buf, 4)
     header = json.loads(buf[8:8 + h])
     offset, n = 8 + h, header["n"]

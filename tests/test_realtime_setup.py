@@ -124,3 +124,18 @@ def test_realtime_services_get_a_deeper_control_queue_and_a_short_drop_wait():
     lockstep = load_config(None, {})
     assert _transport_config(lockstep) is lockstep.transport
     assert set(REALTIME_TX_QUEUE) <= set(_transport_config(cfg).json5_overrides)
+
+
+def test_a_telemetry_batch_with_one_flipped_bit_is_rejected():
+    """The CRC-32 trailer (docs/protocol.md, "Telemetry batches"): a flip anywhere, also in
+    the raw arrays where every value would still decode, is refused."""
+    from services.telemetry import TelemetryBatch, decode_batch
+
+    good = TelemetryBatch("slave-hw", 5, {"q_s": np.zeros((3, 7)), "qd_s": np.ones((3, 7)),
+                                          "wrench_s": np.zeros((3, 6))}).encode()
+    assert decode_batch(good).n == 3
+    for index in (0, 10, len(good) // 2, len(good) - 30, len(good) - 1):
+        bad = bytearray(good)
+        bad[index] ^= 0x04
+        with pytest.raises(ValueError, match="telemetry"):
+            decode_batch(bytes(bad))

@@ -62,7 +62,7 @@ def test_old_arrivals_leave_the_window_and_lockstep_has_no_misses():
 
 def test_undecodable_payloads_are_counted_not_shown():
     board = StatusBoard(period_s=0.001)
-    board.add_payload(b"TLM1garbage")
+    board.add_payload(b"TLM2garbage")
     assert board.rejected_batches == 1 and board.rows() == []
 
 
