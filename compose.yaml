@@ -24,6 +24,9 @@ x-teleop: &teleop
     # One recording id for every process of the run (config field recorder.recording_id).
     TELEOP__RECORDER__RECORDING_ID: ${TELEOP_RECORDING_ID:-teleop-compose}
     TELEOP__RUN__CLOCK: ${TELEOP_CLOCK:-sim}
+    # A site's hardware and controller run in two containers here, with no shared socket
+    # directory: their joint states and torques go over Zenoh (docs/deployment.md).
+    TELEOP__TRANSPORT__SITE_LINK: zenoh
 
 services:
   router:
