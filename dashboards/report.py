@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import sys
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -146,7 +147,11 @@ def replay(
         if web:
             sinks = SinkConfig(web=True, web_port=web_port, web_grpc_port=grpc_port)
             proc = SinkProcesses().start_web(sinks)
-            stream_file(file, sinks.web_grpc_url)
+            try:
+                stream_file(file, sinks.web_grpc_url)
+            except BaseException:
+                _end(proc)  # not left serving nothing
+                raise
             print(f"web viewer: {sinks.web_url}", flush=True)
         else:
             proc = subprocess.Popen([rerun_executable(), str(file)], stdin=subprocess.DEVNULL)
@@ -162,29 +167,16 @@ def replay(
     return proc
 
 
-def stream_file(file: Path, grpc_url: str) -> None:
-    """Send the recording ``file`` into a running server's gRPC proxy, under the file's own
-    application and recording ids (one recording in the viewer), and disconnect.
+def stream_file(file: Path, grpc_url: str, timeout_s: float = 120.0) -> None:
+    """Send the recording ``file`` into a running server's gRPC proxy under the file's own
+    ids (:mod:`dashboards.stream`), from a child process: the SDK's gRPC client then never
+    lives in the process that serves, which must end at once on Ctrl-C.
 
     Serving the file this way instead of ``rerun FILE --serve-web`` keeps the idle server at
     0.0 cores: given the file on its command line, rerun 0.41's server kept one thread busy
     (0.85 cores) as long as it served, browser or not (docs/recording.md)."""
-    import rerun as rr
-    from rerun.chunk import RrdReader
-
-    try:
-        found = RrdReader(file).recordings()
-    except Exception:  # a truncated or corrupt file: the viewer shows what it holds
-        found = []
-    app_id, recording_id = ((found[0].application_id, found[0].recording_id) if found
-                            else ("teleop", None))
-    stream = rr.RecordingStream(app_id, recording_id=recording_id)
-    try:
-        stream.connect_grpc(grpc_url)
-        stream.log_file_from_path(file)
-        stream.flush()
-    finally:
-        stream.disconnect()
+    subprocess.run([sys.executable, "-m", "dashboards.stream", str(file), grpc_url],
+                   check=True, timeout=timeout_s, stdin=subprocess.DEVNULL)
 
 
 def _interrupt(signum, frame) -> None:
