@@ -42,13 +42,13 @@ def decode_message(buf: bytes) -> dict:
     assert zlib.crc32(body) == crc  # §2b
     magic, version, type_id, slen, reserved, seq, tick, stamp, sid = HEADER.unpack_from(body)
     assert (magic, version, reserved) == (b"TL", 2, bytes(3))
-    assert 1 <= slen <= 32 and sid[slen:] == bytes(32 - slen)
+    assert slen in range(1, 33) and sid[slen:] == bytes(32 - slen)
     msg = {"type": type_id, "seq": seq, "tick": tick, "stamp_ns": stamp,
            "sender": sid[:slen].decode("utf-8")}
     assert seq >= 1 and tick >= 0
     if type_id in (1, 2):  # §4.1, §4.2
         dof, byte, rest = struct.unpack_from("<BB6s", body, 64)
-        assert 1 <= dof <= 16 and rest == bytes(6)
+        assert dof in range(1, 17) and rest == bytes(6)
         if type_id == 1:
             assert len(body) == 120 + 16 * dof and byte & ~JOINT_STATE_FLAG_BITS == 0
             values = _floats(body, 72, 2 * dof + 6)
