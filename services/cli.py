@@ -386,27 +386,17 @@ def tune(
     raise typer.Exit(tune_command(config, json_out=json_out, samples=samples))
 
 
-@app.command()
-def status(
-    config: ConfigOpt = None,
-    sets: SetOpt = None,
-    connect: Annotated[list[str] | None, typer.Option(
-        "--connect", help="Endpoint of the cell's router or of any of its peers (repeatable), "
-                          "e.g. tcp/127.0.0.1:7447; default: the config's.")] = None,
-    prefix: Annotated[str | None, typer.Option(
-        "--prefix", help="Key prefix of the cell (default: transport.prefix).")] = None,
-    cell: Annotated[str | None, typer.Option(
-        "--cell", help="Cell name (default: the config's).")] = None,
-    seconds: Annotated[float | None, typer.Option(
-        "--seconds", min=0.1, help="Print one snapshot after this long and exit "
-                                    "(default: a live view until Ctrl-C).")] = None,
-    json_out: Annotated[bool, typer.Option(
-        "--json", help="One snapshot as JSON (after --seconds, default 3).")] = False,
-) -> None:
-    """A live view of a running cell: per service its tick, loop rate, misses, safety state,
-    peer-pose age, rejections and CPU, from the telemetry the services publish."""
+ConnectOpt = Annotated[list[str] | None, typer.Option(
+    "--connect", help="Endpoint of the cell's router or of any of its peers (repeatable), "
+                      "e.g. tcp/127.0.0.1:7447; default: the config's.")]
+PrefixOpt = Annotated[str | None, typer.Option(
+    "--prefix", help="Key prefix of the cell (default: transport.prefix).")]
+CellOpt = Annotated[str | None, typer.Option("--cell", help="Cell name (default: the config's).")]
+
+
+def _attached(config, sets, connect, prefix, cell):
+    """The config of a running cell to attach to (``--connect``, ``--prefix``, ``--cell``)."""
     from services.deploy.topology import for_cell
-    from services.status import watch
 
     cfg = _load(config, sets, **{"transport.prefix": prefix})
     if cell is not None:
@@ -415,9 +405,58 @@ def status(
         transport = _derived(cfg.transport, "--connect", mode="peer", connect=connect,
                              listen=[])
         cfg = cfg.model_copy(update={"transport": transport})
+    return cfg
+
+
+@app.command()
+def status(
+    config: ConfigOpt = None,
+    sets: SetOpt = None,
+    connect: ConnectOpt = None,
+    prefix: PrefixOpt = None,
+    cell: CellOpt = None,
+    seconds: Annotated[float | None, typer.Option(
+        "--seconds", min=0.1, help="Print one snapshot after this long and exit "
+                                    "(default: a live view until Ctrl-C).")] = None,
+    json_out: Annotated[bool, typer.Option(
+        "--json", help="One snapshot as JSON (after --seconds, default 3).")] = False,
+) -> None:
+    """A live view of a running cell: per service its tick, loop rate, misses, safety state,
+    peer-pose age, rejections and CPU, from the telemetry the services publish."""
+    from services.status import watch
+
+    cfg = _attached(config, sets, connect, prefix, cell)
     if json_out and seconds is None:
         seconds = 3.0
     raise typer.Exit(watch(cfg, seconds=seconds, as_json=json_out, echo=typer.echo))
+
+
+@app.command()
+def estop(
+    clear: Annotated[bool, typer.Option(
+        "--clear", help="Release the stop (accepted once both arms are at rest).")] = False,
+    config: ConfigOpt = None,
+    sets: SetOpt = None,
+    connect: ConnectOpt = None,
+    prefix: PrefixOpt = None,
+    cell: CellOpt = None,
+    timeout_s: Annotated[float, typer.Option(
+        "--timeout-s", min=0.1, max=600.0,
+        help="How long to wait for both hardware services to acknowledge.")] = 3.0,
+    reason: Annotated[str, typer.Option(
+        "--reason", help="Logged by the hardware services (at most 256 characters).")
+    ] = "teleop estop",
+) -> None:
+    """Press the cell's emergency stop (both arms held, latched), or clear it: exit 0 once
+    both hardware services acknowledge, 1 naming the one that did not and why."""
+    from services.estop_button import estop_command
+
+    if len(reason) > 256:
+        raise typer.BadParameter(f"at most 256 characters, got {len(reason)}",
+                                 param_hint="--reason")
+    cfg = _attached(config, sets, connect, prefix, cell)
+    raise typer.Exit(estop_command(cfg, clear=clear, timeout_s=timeout_s, reason=reason,
+                                   echo=typer.echo))
 
 
 config_app = typer.Typer(help="Configuration.", no_args_is_help=True)

@@ -104,6 +104,9 @@ class RunConfig(BaseModel):
     #: older than this many ticks. At most a second of ticks (rate_hz, checked below): a
     #: lost controller's last torque acting for longer is no watchdog.
     hw_watchdog_ticks: int = Field(default=20, ge=1, le=round(MAX_RATE_HZ))
+    #: The emergency stop is cleared only while both arms' largest joint speed is below
+    #: this (rad/s; services/procs/estop.py). Above 1 rad/s an arm is plainly moving.
+    estop_rest_speed_rad_per_s: float = Field(default=0.05, gt=0.0, le=1.0)
     #: Realtime: SCHED_FIFO priority (2-99) of the hardware loops, the controllers one below;
     #: ``"off"`` or ``0`` (None in Python or JSON): normal scheduling. Refused without the
     #: privilege, with a warning (services/procs/realtime.py).

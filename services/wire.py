@@ -59,12 +59,15 @@ class StreamPublisher:
 
 
 def joint_state_msg(pub: StreamPublisher, state, clutch: bool = False,
-                    tick: int | None = None) -> JointState:
-    """``tick``: the site's tick (realtime: on the shared epoch), default the arm's own."""
+                    tick: int | None = None, estop: bool = False) -> JointState:
+    """``tick``: the site's tick (realtime: on the shared epoch), default the arm's own;
+    ``estop``: the hardware's emergency stop is latched."""
     fields = pub.header(state.tick if tick is None else tick)
     flags = JointStateFlags.WRENCH_VALID if state.wrench.any() else JointStateFlags.NONE
     if clutch:
         flags |= JointStateFlags.CLUTCH
+    if estop:
+        flags |= JointStateFlags.ESTOP
     fields.update(q=np.array(state.q), qd=np.array(state.qd), wrench=np.array(state.wrench),
                   flags=flags)
     return construct(JointState, fields)

@@ -43,6 +43,7 @@ FULL = {
         {"kind": "kill", "service": "master", "at_tick": 5},
         {"kind": "freeze", "service": "slave", "at_s": 0.5, "duration_s": 1.0},
         {"kind": "restart", "service": "slave-hw", "at_tick": 5, "down_ticks": 100},
+        {"kind": "estop", "name": "stop", "start_tick": 50, "end_tick": 80},
     ],
 }
 

@@ -258,7 +258,7 @@ SAME_WAY = [
     (JointState, {"q": [1e300] * 7, "qd": [_NAN] * 7}, "non_finite"),
     (JointState, {"q": [], "qd": []}, "out_of_range"),
     (JointState, {"q": [0.0] * 17, "qd": [0.0] * 17}, "out_of_range"),
-    (JointState, {"flags": 16}, "out_of_range"),
+    (JointState, {"flags": 32}, "out_of_range"),
     (JointState, {"seq": 0}, "out_of_range"),
     (JointState, {"tick": -1}, "out_of_range"),
     (JointState, {"schema_version": 3}, "wrong_version"),
@@ -367,7 +367,7 @@ def test_version_and_type_bytes(cls):
     data = valid_bytes(cls)
     for version in (0, 1, 3, 255):
         assert reason(patched(data, 2, bytes([version]))) == "wrong_version"
-    for type_id in (0, 7, 255):
+    for type_id in (0, 9, 255):
         assert reason(patched(data, 3, bytes([type_id]))) == "wrong_type"
     other = PeerPose if cls is not PeerPose else JointState
     assert reason(data, other) == "wrong_type"

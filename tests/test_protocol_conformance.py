@@ -24,9 +24,12 @@ from services.transport import Transport, ZenohConfig
 
 HEADER = struct.Struct("<2sBBB3sQqQ32s")  # §3: 64 bytes
 STREAM_TYPES = {"hw/joint_state": 1, "hw/torque_cmd": 2, "pose": 3, "clock": 6}  # §1
+ESTOP_TYPES = {"operator": 7, "master": 8, "slave": 8}  # §1: the estop stream, by side
+ESTOP_KEYS = {7: {"press", "latch", "reason"},  # §5
+              8: {"latched", "latch", "at_rest", "speed_rad_per_s", "refused"}}
 SAFETY_STATES = range(0, 7)  # §6: INIT .. ESTOP
 TORQUE_MODES = (1, 2, 3)  # §6: TORQUE, DAMP, ESTOP (0 is not a mode)
-JOINT_STATE_FLAG_BITS = 0b1111  # §6: WRENCH_VALID, AT_JOINT_LIMIT, FAULT, CLUTCH
+JOINT_STATE_FLAG_BITS = 0b11111  # §6: WRENCH_VALID, AT_JOINT_LIMIT, FAULT, CLUTCH, ESTOP
 PEER_COMMAND_BITS = 0b111  # §6: ENGAGE_REQUEST, CLUTCH, ESTOP_REQUEST
 
 
@@ -65,13 +68,16 @@ def decode_message(buf: bytes) -> dict:
         eps = values[3:7]
         assert abs(math.sqrt(sum(e * e for e in eps)) - 1.0) <= 1e-3 and values[19] >= 0.0
         msg.update(position_m=values[0:3], eps=eps, state=state, echo_seq=echo_seq)
-    elif type_id in (4, 5, 6):  # §5
+    elif type_id in (4, 5, 6, 7, 8):  # §5
         (n,) = struct.unpack_from("<I", body, 64)
         assert len(body) == 68 + n
         obj = json.loads(body[68:].decode("utf-8"))
         assert isinstance(obj, dict)
         if type_id == 6:
             assert {"epoch_unix_ns", "period_ns"} <= set(obj), obj
+        if type_id in ESTOP_KEYS:
+            assert set(obj) <= ESTOP_KEYS[type_id] and "latch" in obj, obj
+            assert obj["latch"] == "" or int(obj["latch"], 16) in range(16**16)
         msg["body"] = obj
     else:
         raise AssertionError(f"type {type_id} is not in protocol.md")
@@ -126,10 +132,11 @@ def test_every_captured_sample_decodes_as_the_document_says(clock, ticks):
             seen["telemetry"] = seen.get("telemetry", 0) + 1
             continue
         msg = decode_message(payload)
-        assert msg["type"] == STREAM_TYPES[stream], key
+        expected_type = ESTOP_TYPES[side] if stream == "estop" else STREAM_TYPES[stream]
+        assert msg["type"] == expected_type, key
         assert msg["sender"].split("/")[-1].startswith(side)
         seen[stream] = seen.get(stream, 0) + 1
-    expected = {"pose", "telemetry"} | ({"hw/joint_state", "hw/torque_cmd"} if clock == "sim"
-                                        else {"clock"})
+    expected = {"pose", "telemetry", "estop"} | (
+        {"hw/joint_state", "hw/torque_cmd"} if clock == "sim" else {"clock"})
     assert expected <= set(seen), seen
     assert seen["pose"] >= ticks  # both sides' poses, those after the tap joined

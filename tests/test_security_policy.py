@@ -181,9 +181,10 @@ def test_section_rules_of_a_publisher_and_a_subscriber() -> None:
     rules = _rules_for(section, "slave-hw")
     flows = {(m, r["flows"][0]): set(r["key_exprs"]) for r in rules for m in r["messages"]}
     assert flows[("put", "ingress")] == {
-        "p/c/slave/hw/joint_state", "p/c/slave/telemetry/slave-hw"
+        "p/c/slave/hw/joint_state", "p/c/slave/telemetry/slave-hw", "p/c/slave/estop"
     }
-    reads = {"p/c/slave/hw/torque_cmd", "p/c/master/hw/joint_state", "p/c/system/**"}
+    reads = {"p/c/slave/hw/torque_cmd", "p/c/master/hw/joint_state", "p/c/system/**",
+             "p/c/operator/estop", "p/c/master/estop"}
     assert flows[("declare_subscriber", "ingress")] == reads
     assert flows[("put", "egress")] == reads
     assert flows[("declare_subscriber", "egress")] == {"p/c/**"}

@@ -7,6 +7,8 @@
   (:func:`build_channel`, called by ``services.procs.channels.channel_for``).
 * Process faults — kill, freeze, restart — start inside the faulted service at an exact
   tick and are completed by the orchestrator's ``control`` hook (:func:`fault_control`).
+* The emergency stop — pressed and cleared at exact ticks (:class:`EStopEntry`), acted on
+  by both hardware services as they act on ``teleop estop``.
 
 Both kinds are entries of ``CellConfig.impairments`` (:data:`Impairment`, told apart by
 ``kind``). In lockstep every decision is a pure function of (seed, stream, message tick).
@@ -20,6 +22,7 @@ from pydantic import Field
 
 from services.faults.channel import LOST, build_channel
 from services.faults.counts import expected_injections
+from services.faults.estop_entry import EStopEntry
 from services.faults.models import (
     Blackout,
     BurstLoss,
@@ -44,6 +47,7 @@ __all__ = [
     "Decision",
     "Delay",
     "Duplicate",
+    "EStopEntry",
     "Freeze",
     "Impairment",
     "Jitter",
@@ -61,9 +65,10 @@ __all__ = [
     "fault_control",
 ]
 
-#: One entry of ``CellConfig.impairments``: a network impairment or a process fault.
+#: One entry of ``CellConfig.impairments``: a network impairment, a process fault or an
+#: emergency stop.
 Impairment = Annotated[
     Delay | Jitter | Loss | BurstLoss | Duplicate | Reorder | Corrupt | Blackout | Stall
-    | RateLimit | Kill | Freeze | Restart,
+    | RateLimit | Kill | Freeze | Restart | EStopEntry,
     Field(discriminator="kind"),
 ]

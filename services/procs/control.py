@@ -200,6 +200,10 @@ def main(config, name: str) -> int:
                 if not lockstep:
                     echo_tick = tick - age_of(tick, used.tick, rx_ns)
                 sample = sample_of(used, tick=echo_tick)
+            if js.flags & JointStateFlags.ESTOP:  # the hardware's stop is latched
+                node.safety.request_estop()
+            else:
+                node.safety.clear_estop()
             if master:
                 out = node.step(tick, js.q, js.qd, sample,
                                 bool(js.flags & JointStateFlags.CLUTCH))

@@ -14,7 +14,8 @@ same steps in the order apply, read, publish: see ``_run_realtime``).
 
 Safe command: zero torque on the (counterbalanced) master; on the slave a joint hold with
 gravity compensation is not available to the hardware, so it brakes (holds position) —
-what a real arm's brakes do.
+what a real arm's brakes do. The emergency stop (:mod:`services.procs.estop`) applies it too,
+latched, whatever commands arrive.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np
 
 from services.nodes import build
 from services.procs import required_services
+from services.procs.estop import HardwareEStop
 from services.procs.realtime import enter_realtime
 from services.procs.runtime import ServiceRuntime
 from services.procs.site_clock import SiteClockSync, first_tick
@@ -67,8 +69,8 @@ class _Arm:
         return np.zeros(self.node.arm.dof)
 
 
-def _command(msg: TorqueCommand | None, arm: _Arm, state) -> np.ndarray:
-    if msg is None or msg.mode != TorqueMode.TORQUE:
+def _command(msg: TorqueCommand | None, arm: _Arm, state, latched: bool = False) -> np.ndarray:
+    if latched or msg is None or msg.mode != TorqueMode.TORQUE:
         return arm.safe(state)
     if not arm.master:
         arm.node.arm.release_brake()
@@ -81,11 +83,12 @@ def _command(msg: TorqueCommand | None, arm: _Arm, state) -> np.ndarray:
 RESEND_S = 0.05
 
 
-def _lockstep_command(rt: ServiceRuntime, inbox, tick: int, controller: str, resend):
+def _lockstep_command(rt: ServiceRuntime, inbox, tick: int, controller: str, resend, estop):
     deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
     next_resend = time.monotonic() + RESEND_S
     mark = inbox.progress()
     while not rt.stop.is_set():
+        estop.poll()  # a frozen controller must not keep a press from latching
         if time.monotonic() > next_resend:
             resend()
             next_resend = time.monotonic() + RESEND_S
@@ -111,9 +114,22 @@ class _OtherSite:
     def __init__(self, rt: ServiceRuntime, other_side: str) -> None:
         self.rt = rt
         self.hw = f"{other_side}-hw"
-        self.inbox = rt.inbox(other_side, "hw/joint_state", JointState, fifo=False,
+        self.inbox = rt.inbox(other_side, "hw/joint_state", JointState, fifo=True,
                               sender=self.hw)
         self.tick = -1
+        self._speeds: dict[int, float] = {}  # the other arm's largest |q̇| by tick, recent
+
+    def speed_at(self, tick: int) -> float | None:
+        """The other arm's largest |q̇| at ``tick`` (None if its state never came)."""
+        return self._speeds.get(tick)
+
+    def _take(self) -> None:
+        for _, msg, _ in self.inbox.drain():
+            self.tick = max(self.tick, msg.tick)
+            self._speeds[msg.tick] = float(np.max(np.abs(msg.qd)))
+        if len(self._speeds) > 64:
+            for old in sorted(self._speeds)[:-8]:
+                del self._speeds[old]
 
     def wait(self, tick: int, resend=None) -> None:
         """Until the other site's hardware is at ``tick - 1`` (or gone, or the lockstep
@@ -129,9 +145,7 @@ class _OtherSite:
             if resend is not None and time.monotonic() > next_resend:
                 resend()
                 next_resend = time.monotonic() + RESEND_S
-            item = self.inbox.take()
-            if item is not None:
-                self.tick = max(self.tick, item[1].tick)
+            self._take()
             if self.tick >= tick - 1 or not rt.alive(self.hw):
                 return
             if time.monotonic() > deadline:
@@ -141,9 +155,9 @@ class _OtherSite:
             self.inbox.wait(0.05)
 
 
-def _run_lockstep(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, controller) -> None:
+def _run_lockstep(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, controller,
+                  other, estop) -> None:
     """Tick k: publish the state of tick k, wait for the command of tick k, apply it."""
-    other = _OtherSite(rt, "slave" if rt.side == "master" else "master")
     resend = None
     for tick in range(arm.n):
         if rt.stop.is_set():
@@ -152,18 +166,20 @@ def _run_lockstep(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, contro
         stats.begin()
         state = arm.node.read()
         clutch = arm.node.clutch
-        joint_pub.put(joint_state_msg(joint_pub, state, clutch))
+        latched = estop.tick(tick, state.qd)
+        joint_pub.put(joint_state_msg(joint_pub, state, clutch, estop=latched))
 
-        def resend(state=state, clutch=clutch):
-            joint_pub.put(joint_state_msg(joint_pub, state, clutch))
+        def resend(state=state, clutch=clutch, latched=latched):
+            joint_pub.put(joint_state_msg(joint_pub, state, clutch, estop=latched))
 
-        msg = _lockstep_command(rt, inbox, tick, controller, resend)
-        arm.node.apply(_command(msg, arm, state))
+        msg = _lockstep_command(rt, inbox, tick, controller, resend, estop)
+        arm.node.apply(_command(msg, arm, state, latched))
         stats.end()
         arm.row(rt, tick, state, stats.last())
 
 
-def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock) -> dict:
+def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock,
+                  estop) -> dict:
     """At each deadline: apply the newest command, step, read, and publish the state last.
 
     The state goes out as the loop goes to sleep, so that Zenoh's thread sends it at once
@@ -182,7 +198,9 @@ def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock)
         first = first_tick(epoch, time.time_ns(), period_ns)
         pacer = Pacer(period_ns, clock.to_monotonic_ns(epoch), first)
         state = arm.node.read()
-        joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch, tick=first))
+        latched = estop.tick(first, state.qd)
+        joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch, tick=first,
+                                      estop=latched))
         while not rt.stop.is_set():
             tick = pacer.wait()
             if tick >= arm.n:
@@ -192,10 +210,12 @@ def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock)
             if item is not None:
                 last_cmd_tick, latest = tick, item[1]
             msg = latest if tick - last_cmd_tick <= watchdog else None
-            arm.node.apply(_command(msg, arm, state))
+            latched = estop.tick(tick, state.qd)
+            arm.node.apply(_command(msg, arm, state, latched))
             applied, state = state, arm.node.read()
             if tick + 1 < arm.n:  # the state after the last tick has no tick to answer in
-                joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch, tick=tick + 1))
+                joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch, tick=tick + 1,
+                                              estop=latched))
             clock.announce(tick)
             stats.end()
             arm.row(rt, tick, applied, stats.last())
@@ -217,16 +237,19 @@ def main(config, name: str) -> int:
     period_ns = round(1e9 / config.run.rate_hz)
     stats = LoopStats(None if lockstep else period_ns)
     clock = None if lockstep else SiteClockSync(rt, period_ns)
+    other = _OtherSite(rt, "slave" if rt.side == "master" else "master") if lockstep else None
+    estop = HardwareEStop(rt, config.impairments, other.speed_at if lockstep else None)
     timeline: dict = {}
     rt.wait_for([controller], config.run.startup_timeout_s)
     rt.wait_for(required_services(config), config.run.startup_timeout_s)
     joint_pub.wait_matched(config.run.startup_timeout_s)
     try:
         if lockstep:
-            _run_lockstep(rt, arm, joint_pub, inbox, stats, controller)
+            _run_lockstep(rt, arm, joint_pub, inbox, stats, controller, other, estop)
         else:
-            timeline = _run_realtime(rt, arm, joint_pub, inbox, stats, clock)
+            timeline = _run_realtime(rt, arm, joint_pub, inbox, stats, clock, estop)
     finally:
-        rt.close(rt.finals(loop={**stats.summary(), **timeline}))
+        estop.close()
+        rt.close(rt.finals(loop={**stats.summary(), **timeline}, estop=estop.finals()))
         arm.node.arm.close()
     return 0

@@ -51,6 +51,7 @@ DEFAULT_IDENTITIES: tuple[str, ...] = (
     "slave-hw",
     "recorder",
     "router",
+    "estop",  # teleop estop (services/estop_cli.py)
 )
 
 LOOPBACK_NAMES: tuple[str, ...] = ("localhost", "127.0.0.1", "::1")

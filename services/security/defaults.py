@@ -5,7 +5,10 @@ command, status and telemetry and subscribes to the peer's pose, its own hardwar
 state and the system side; each hardware process publishes its joint state and its own
 telemetry (``<side>/telemetry/<side>-hw``) and subscribes to its own torque command, the
 other site's joint state (the lockstep clock of services/procs/hw.py; read only) and the
-system side; the recorder only reads; the router may do anything (it is the trusted hub, and
+system side; the emergency stop (``operator/estop``) may be pressed and cleared by the
+operator's controller (``master``) and the dedicated ``estop`` identity (``teleop estop``),
+and is read by both hardware services, which report their latch on ``<side>/estop``; the
+recorder only reads; the router may do anything (it is the trusted hub, and
 another router is the only remote that would present its certificate).
 
 Presence keys follow ``ServiceRuntime``: ``<side>/presence/<service>`` with the side of
@@ -33,8 +36,9 @@ def _control(side: str, peer: str) -> Grant:
             f"{side}/status",
             f"{side}/telemetry",
             f"{side}/telemetry/**",
+            *(["operator/estop"] if side == "master" else []),
         ],
-        subscribe=[f"{peer}/pose", f"{side}/hw/joint_state", "system/**"],
+        subscribe=[f"{peer}/pose", f"{side}/hw/joint_state", "system/**", "*/estop"],
         liveliness=[f"{side}/presence/**"],
     )
 
@@ -43,9 +47,10 @@ def _hardware(side: str, other: str) -> Grant:
     name = f"{side}-hw"
     return Grant(
         subject=name,
-        publish=[f"{side}/hw/joint_state", f"{side}/telemetry/{name}"],
+        publish=[f"{side}/hw/joint_state", f"{side}/telemetry/{name}", f"{side}/estop"],
         # the other site's joint states are the lockstep clock (services/procs/hw.py)
-        subscribe=[f"{side}/hw/torque_cmd", f"{other}/hw/joint_state", "system/**"],
+        subscribe=[f"{side}/hw/torque_cmd", f"{other}/hw/joint_state", "system/**",
+                   "operator/estop", f"{other}/estop"],
         liveliness=[f"{side}/presence/{name}"],
     )
 
@@ -57,6 +62,9 @@ DEFAULT_GRANTS: tuple[Grant, ...] = (
     _hardware("master", "slave"),
     _hardware("slave", "master"),
     Grant(subject="recorder", subscribe=["**"], liveliness=["system/presence/recorder"]),
+    # teleop estop: presses and clears, and reads the hardware's acknowledgements
+    Grant(subject="estop", publish=["operator/estop"], subscribe=["master/estop",
+                                                                   "slave/estop"]),
     Grant(subject="router", publish=["**"], subscribe=["**"], liveliness=["**"]),
 )
 

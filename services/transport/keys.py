@@ -33,7 +33,10 @@ POSE = "pose"
 STATUS = "status"
 TELEMETRY = "telemetry"
 CLOCK = "clock"
-STREAMS: frozenset[str] = frozenset({JOINT_STATE, TORQUE_CMD, POSE, STATUS, TELEMETRY, CLOCK})
+#: ``operator/estop``: the stop button; ``<side>/estop``: each hardware's latch report.
+ESTOP = "estop"
+STREAMS: frozenset[str] = frozenset({JOINT_STATE, TORQUE_CMD, POSE, STATUS, TELEMETRY, CLOCK,
+                                     ESTOP})
 
 #: First chunk of the stream part of presence (liveliness) keys.
 PRESENCE = "presence"

@@ -1,6 +1,7 @@
 """QoS presets per stream class, chosen so that no control loop is ever blocked by the network.
 
-- Control streams (``hw/joint_state``, ``hw/torque_cmd``, ``pose``, ``clock``): ``express``
+- Control streams (``hw/joint_state``, ``hw/torque_cmd``, ``pose``, ``clock``, and the
+  emergency stop's ``estop``: nothing is more urgent than a stop): ``express``
   (sent at once, not held back for batching), priority ``REAL_TIME`` and congestion control
   ``DROP``. Each Zenoh priority has its own transmission queue, so telemetry bursts can never
   sit in front of a torque command. ``REAL_TIME`` rather than ``INTERACTIVE_HIGH`` because these
@@ -58,6 +59,7 @@ _BY_STREAM: dict[str, QosPreset] = {
     keys.TORQUE_CMD: CONTROL,
     keys.POSE: CONTROL,
     keys.CLOCK: CONTROL,
+    keys.ESTOP: CONTROL,
     keys.STATUS: STATUS,
     keys.TELEMETRY: TELEMETRY,
 }

@@ -4,7 +4,8 @@ Pure: numpy, pydantic and the standard library only (no Zenoh). See docs/protoco
 byte layouts, key expressions, versioning and validation rules.
 
 - Schemas: :class:`JointState`, :class:`TorqueCommand`, :class:`PeerPose` (packed binary,
-  hot path) and :class:`Status`, :class:`LoopStats` (binary header + JSON body, low rate).
+  hot path) and :class:`Status`, :class:`LoopStats`, :class:`SiteClock`, :class:`EStop`,
+  :class:`EStopState` (binary header + JSON body, low rate).
 - Codec: :func:`encode`, :func:`decode` (raises only :class:`DecodeError`).
 - Receiving: :class:`StreamFilter`, :class:`RejectionCounters`, :func:`receive`.
 """
@@ -19,6 +20,7 @@ from teleop_core.messages.errors import (
     MessageValueError,
     reason_of,
 )
+from teleop_core.messages.estop import EStop, EStopState
 from teleop_core.messages.filter import FilterResult, StreamFilter
 from teleop_core.messages.header import SCHEMA_VERSION, SUPPORTED_VERSIONS, MessageBase
 from teleop_core.messages.limits import DEFAULT_LIMITS, SanityLimits
@@ -37,6 +39,8 @@ __all__ = [
     "SCHEMA_VERSION",
     "SUPPORTED_VERSIONS",
     "DecodeError",
+    "EStop",
+    "EStopState",
     "FilterResult",
     "JointState",
     "JointStateFlags",

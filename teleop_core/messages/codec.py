@@ -26,6 +26,7 @@ from teleop_core.messages.binary import (
     encode_torque_command,
 )
 from teleop_core.messages.errors import DecodeError, MessageValueError
+from teleop_core.messages.estop import EStop, EStopState
 from teleop_core.messages.header import SUPPORTED_VERSIONS, MessageBase
 from teleop_core.messages.json_body import decode_json_body, encode_json_body
 from teleop_core.messages.layout import (
@@ -34,6 +35,8 @@ from teleop_core.messages.layout import (
     HEADER_SIZE,
     MAGIC,
     MAX_MESSAGE_BYTES,
+    TYPE_ESTOP,
+    TYPE_ESTOP_STATE,
     TYPE_JOINT_STATE,
     TYPE_LOOP_STATS,
     TYPE_PEER_POSE,
@@ -56,6 +59,8 @@ MESSAGE_TYPES: dict[int, type[MessageBase]] = {
     TYPE_STATUS: Status,
     TYPE_LOOP_STATS: LoopStats,
     TYPE_SITE_CLOCK: SiteClock,
+    TYPE_ESTOP: EStop,
+    TYPE_ESTOP_STATE: EStopState,
 }
 
 _ENCODERS: dict[type, Callable[[MessageBase], bytes]] = {
@@ -65,6 +70,8 @@ _ENCODERS: dict[type, Callable[[MessageBase], bytes]] = {
     Status: lambda m: encode_json_body(m, TYPE_STATUS),
     LoopStats: lambda m: encode_json_body(m, TYPE_LOOP_STATS),
     SiteClock: lambda m: encode_json_body(m, TYPE_SITE_CLOCK),
+    EStop: lambda m: encode_json_body(m, TYPE_ESTOP),
+    EStopState: lambda m: encode_json_body(m, TYPE_ESTOP_STATE),
 }
 
 _DECODERS: dict[int, Callable[[bytes, dict, SanityLimits], MessageBase]] = {
@@ -74,6 +81,8 @@ _DECODERS: dict[int, Callable[[bytes, dict, SanityLimits], MessageBase]] = {
     TYPE_STATUS: lambda b, h, lim: decode_json_body(b, h, Status, lim),
     TYPE_LOOP_STATS: lambda b, h, lim: decode_json_body(b, h, LoopStats, lim),
     TYPE_SITE_CLOCK: lambda b, h, lim: decode_json_body(b, h, SiteClock, lim),
+    TYPE_ESTOP: lambda b, h, lim: decode_json_body(b, h, EStop, lim),
+    TYPE_ESTOP_STATE: lambda b, h, lim: decode_json_body(b, h, EStopState, lim),
 }
 
 for _type_id, _cls in MESSAGE_TYPES.items():

@@ -22,6 +22,8 @@ __all__ = [
     "PEER_FLOATS",
     "PEER_POSE_SIZE",
     "TORQUE_BODY",
+    "TYPE_ESTOP",
+    "TYPE_ESTOP_STATE",
     "TYPE_JOINT_STATE",
     "TYPE_LOOP_STATS",
     "TYPE_PEER_POSE",
@@ -39,6 +41,8 @@ TYPE_PEER_POSE: Final = 3
 TYPE_STATUS: Final = 4
 TYPE_LOOP_STATS: Final = 5
 TYPE_SITE_CLOCK: Final = 6
+TYPE_ESTOP: Final = 7
+TYPE_ESTOP_STATE: Final = 8
 
 #: Header: magic, schema_version u8, type u8, sender_len u8, reserved 3 bytes (zero),
 #: seq u64, tick i64, stamp_ns u64, sender_id 32 bytes (UTF-8, zero padded).
@@ -61,7 +65,8 @@ PEER_FLOATS_OFFSET: Final = HEADER_SIZE + PEER_BODY.size  # 88
 PEER_FLOATS: Final = 20
 PEER_POSE_SIZE: Final = PEER_FLOATS_OFFSET + 8 * PEER_FLOATS  # 248
 
-#: Status / LoopStats body at offset 64: json_len u32, then json_len bytes of UTF-8 JSON.
+#: Status / LoopStats / SiteClock / EStop / EStopState body at offset 64: json_len u32,
+#: then json_len bytes of UTF-8 JSON.
 JSON_BODY: Final = struct.Struct("<I")
 JSON_OFFSET: Final = HEADER_SIZE + JSON_BODY.size  # 68
 

@@ -40,6 +40,9 @@ class JointStateFlags(enum.IntFlag):
     FAULT = 4
     #: The operator holds the master device's clutch button (master site only).
     CLUTCH = 8
+    #: The hardware's emergency stop is latched: it applies its own safe command and
+    #: ignores every torque command until the stop is cleared (services/procs/estop.py).
+    ESTOP = 16
 
 
 class PeerCommand(enum.IntFlag):
