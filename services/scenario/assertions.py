@@ -12,6 +12,7 @@ from typing import Annotated
 from pydantic import Field
 
 from services.scenario.assert_base import AssertionResult, Window
+from services.scenario.checks_estop import EStopLatched
 from services.scenario.checks_recovery import RecoversWithin, ReengageSteps, TransitionCount
 from services.scenario.checks_run import ProcessesOk, RecordsComplete, RejectionsMatch
 from services.scenario.checks_safety import (
@@ -32,6 +33,6 @@ __all__ = ["Assertion", "AssertionResult", "Window"]
 Assertion = Annotated[
     HoldWithin | FadeWithin | ReengagedWithin | EngageSteps | TorqueWithinLimits | AllFinite
     | Signal | Metric | StateAtEnd | Transitions | RejectionsMatch | RecordsComplete | ProcessesOk
-    | VirtualWall | TransitionCount | RecoversWithin | ReengageSteps,
+    | VirtualWall | TransitionCount | RecoversWithin | ReengageSteps | EStopLatched,
     Field(discriminator="kind"),
 ]
