@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import Annotated
+import sys
 
-import typer
+from services.button_priority import raise_for_the_button
 
-import teleop_core
-from services.cli_choices import Clock, Orientation, Scenario, Site, Viewer, plain
+raise_for_the_button(sys.argv)  # first: before this module's imports take their CPU
+
+from pathlib import Path  # noqa: E402
+from typing import Annotated  # noqa: E402
+
+import typer  # noqa: E402
+
+import teleop_core  # noqa: E402
+from services.cli_choices import Clock, Orientation, Scenario, Site, Viewer, plain  # noqa: E402
 
 
 def _flags_show_no_type() -> None:

@@ -62,14 +62,25 @@ def _message(pub: StreamPublisher, press: bool, latch: str, reason: str) -> ESto
 
 
 def estop_command(config, *, clear: bool, timeout_s: float, reason: str, echo=print) -> int:
-    """Press (or clear) the cell's emergency stop; 0 once both hardware services say so."""
+    """Press (or clear) the cell's emergency stop; 0 once both hardware services say so.
+
+    The button runs above the cell's loops (services/button_priority.py), at least at
+    ``run.realtime_priority`` + 2 where allowed; Zenoh's threads, started after, inherit it.
+    """
+    from services.button_priority import BUTTON_PRIORITY
+    from services.procs.realtime import try_realtime_priority
     from services.transport import Transport
+
+    prio = config.run.realtime_priority
+    if prio is not None and prio + 2 > BUTTON_PRIORITY:
+        try_realtime_priority(min(prio + 2, 99))
 
     acks = Acknowledgements(config.cell)
     what = "clear" if clear else "press"
     where = (f"cell {config.cell!r} under prefix {config.transport.prefix!r} via "
              f"{config.transport.connect or 'scouting'}")
-    with Transport(config.transport) as t:
+    t = Transport(config.transport).open()
+    try:
         for side in ("master", "slave"):
             t.subscribe(t.key(side, "estop"), acks.add)
         pub = StreamPublisher(t.publisher(t.key("operator", "estop")),
@@ -90,6 +101,8 @@ def estop_command(config, *, clear: bool, timeout_s: float, reason: str, echo=pr
                 return _failed(echo, what, acks, waiting, where, timeout_s)
             acks.changed.wait(CLEAR_RESEND_S if clear else RESEND_S)
             acks.changed.clear()
+    finally:
+        t.close(timeout_s=1.0)  # the button has done its work; a frozen peer may not answer
     for hw in HARDWARE:
         r = acks.reports[hw]
         state = f"latched (latch {r.latch})" if r.latched else "released"

@@ -1,4 +1,4 @@
-"""The emergency stop, as each hardware service holds it (docs/safety.md, "Emergency stop").
+"""The emergency stop, as each hardware service holds it (docs/estop.md).
 
 The hardware acts on the stop itself, so that a dead, frozen or misbehaving controller
 cannot hold it off: while latched it applies its own safe command (the slave brakes, the

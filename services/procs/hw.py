@@ -131,7 +131,7 @@ class _OtherSite:
             for old in sorted(self._speeds)[:-8]:
                 del self._speeds[old]
 
-    def wait(self, tick: int, resend=None) -> None:
+    def wait(self, tick: int, resend=None, estop=None) -> None:
         """Until the other site's hardware is at ``tick - 1`` (or gone, or the lockstep
         timeout). ``resend`` (this loop's last message) goes out every ``RESEND_S`` meanwhile:
         both hardware loops may wait here for each other, and a stream silent for longer
@@ -142,6 +142,8 @@ class _OtherSite:
         next_resend = time.monotonic() + RESEND_S
         mark = self.inbox.progress()
         while not rt.stop.is_set():
+            if estop is not None:
+                estop.poll()  # a press must latch while the other site stands still
             if resend is not None and time.monotonic() > next_resend:
                 resend()
                 next_resend = time.monotonic() + RESEND_S
@@ -162,7 +164,7 @@ def _run_lockstep(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, contro
     for tick in range(arm.n):
         if rt.stop.is_set():
             break
-        other.wait(tick, resend)
+        other.wait(tick, resend, estop)
         stats.begin()
         state = arm.node.read()
         clutch = arm.node.clutch

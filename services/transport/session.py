@@ -119,14 +119,31 @@ class Transport:
                 self._session = zenoh.open(to_zenoh_config(self.config))
         return self
 
-    def close(self) -> None:
-        """Close the session; every publisher, subscriber and token goes with it."""
+    def close(self, timeout_s: float | None = None) -> None:
+        """Close the session; every publisher, subscriber and token goes with it.
+
+        ``timeout_s``: give up waiting after that long (the close goes on in a daemon
+        thread): a session linked to a frozen peer waits ~10 s for it, which a command
+        that is about to exit need not (``teleop estop``)."""
         for watcher in self._watchers:
             watcher.close()
         self._watchers.clear()
-        if self._session is not None:
-            self._session.close()
-            self._session = None
+        if self._session is None:
+            return
+        session, self._session = self._session, None
+
+        def close_session() -> None:
+            try:
+                session.close()
+            except zenoh.ZError as exc:  # a frozen peer does not answer the close
+                log.warning("closing the Zenoh session: %s", exc)
+
+        if timeout_s is None:
+            close_session()
+            return
+        closer = threading.Thread(target=close_session, name="zenoh-close", daemon=True)
+        closer.start()
+        closer.join(timeout_s)
 
     def __enter__(self) -> Transport:
         return self.open()
