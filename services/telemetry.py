@@ -1,8 +1,11 @@
 """Telemetry: each service's part of the per-tick records, published in batches.
 
-A batch is ``b"TLM2" | u32 header length | JSON header | raw array bytes | u32 CRC-32`` (the
-CRC of everything before it, as the messages' trailer: docs/protocol.md). The header names
-the service, the first tick, the row count, each field's dtype and row shape, and carries
+A batch is a message of the wire protocol's framing (docs/protocol.md §1, "Telemetry
+batches"): the common 64-byte header (type 9; ``sender_id`` ``<cell>/<service>``, ``seq``
+numbering the service's batches from 1, ``tick`` its first row's tick, ``stamp_ns``), then
+``u32 JSON length | JSON header | raw array bytes``, then the CRC-32 trailer of every
+message. The JSON header names the service, the row count, each field's dtype and row
+shape, and carries
 events (state transitions), and on the last batch the loop statistics and rejection
 counters; every batch carries the service's ``live`` counters (process CPU, rejections,
 resyncs, lockstep timeouts: what ``teleop status`` shows). Decoding validates everything
@@ -18,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import struct
+import time
 import zlib
 from dataclasses import dataclass, field
 
@@ -25,6 +29,9 @@ import numpy as np
 
 from services.records import Records, Transition, record_fields
 from sim_hw.scenarios import PHASES
+from teleop_core.messages import SCHEMA_VERSION, DecodeError
+from teleop_core.messages.layout import HEADER, HEADER_SIZE, MAGIC, TYPE_TELEMETRY
+from teleop_core.messages.wire_header import read_header
 
 __all__ = [
     "LOOP_FIELD",
@@ -37,8 +44,9 @@ __all__ = [
     "phase_code",
 ]
 
-MAGIC = b"TLM2"
 _CRC = struct.Struct("<I")
+_LEN = struct.Struct("<I")
+_BODY = HEADER_SIZE + _LEN.size  # where the JSON header starts
 _DTYPES = {"float64", "int64", "int8"}
 _MAX_HEADER = 1 << 16
 
@@ -77,6 +85,11 @@ class TelemetryBatch:
     final: dict | None = None
     #: The service's counters when the batch was sent (``ServiceRuntime.live``), or None.
     live: dict | None = None
+    #: The common header's fields: ``<cell>/<service>``, the batch's number (from 1) and
+    #: the sender's monotonic clock when it was sent.
+    sender_id: str = ""
+    seq: int = 1
+    stamp_ns: int = 0
 
     @property
     def n(self) -> int:
@@ -85,7 +98,6 @@ class TelemetryBatch:
     def encode(self) -> bytes:
         header = {
             "service": self.service,
-            "start_tick": self.start_tick,
             "n": self.n,
             "fields": [[k, str(v.dtype), list(v.shape[1:])] for k, v in self.arrays.items()],
             "events": self.events,
@@ -93,32 +105,44 @@ class TelemetryBatch:
             "live": self.live,
         }
         h = json.dumps(header).encode()
+        sid = (self.sender_id or self.service).encode()
+        head = HEADER.pack(MAGIC, SCHEMA_VERSION, TYPE_TELEMETRY, len(sid), bytes(3), self.seq,
+                           self.start_tick, self.stamp_ns, sid)
         body = b"".join(np.ascontiguousarray(v).tobytes() for v in self.arrays.values())
-        data = MAGIC + struct.pack("<I", len(h)) + h + body
+        data = b"".join((head, _LEN.pack(len(h)), h, body))
         return data + _CRC.pack(zlib.crc32(data))
 
 
 def decode_batch(buf: bytes) -> TelemetryBatch:
     """Parse and validate a batch; ``ValueError`` with the reason otherwise."""
     buf = bytes(buf)
-    if len(buf) < 12 or buf[:4] != MAGIC:
-        raise ValueError("telemetry: bad magic")
+    if len(buf) < _BODY + _CRC.size or buf[:2] != MAGIC:
+        raise ValueError("telemetry: bad magic or too short")
+    if buf[2] != SCHEMA_VERSION or buf[3] != TYPE_TELEMETRY:
+        raise ValueError(f"telemetry: version {buf[2]} / type {buf[3]}, expected "
+                         f"{SCHEMA_VERSION} / {TYPE_TELEMETRY}")
     if zlib.crc32(buf[:-4]) != _CRC.unpack_from(buf, len(buf) - 4)[0]:
         raise ValueError("telemetry: checksum mismatch")
     buf = buf[:-4]
-    (hlen,) = struct.unpack_from("<I", buf, 4)
-    if hlen > _MAX_HEADER or 8 + hlen > len(buf):
+    try:
+        head = read_header(buf)
+    except DecodeError as exc:
+        raise ValueError(f"telemetry: bad common header ({exc})") from None
+    (hlen,) = _LEN.unpack_from(buf, HEADER_SIZE)
+    if hlen > _MAX_HEADER or _BODY + hlen > len(buf):
         raise ValueError("telemetry: bad header length")
     try:
-        h = json.loads(buf[8:8 + hlen])
-        service, start, n = str(h["service"]), int(h["start_tick"]), int(h["n"])
+        h = json.loads(buf[_BODY:_BODY + hlen])
+        service, start, n = str(h["service"]), head["tick"], int(h["n"])
         specs = [(str(k), str(dt), tuple(int(x) for x in shape)) for k, dt, shape in h["fields"]]
     except (ValueError, KeyError, TypeError) as exc:
         raise ValueError(f"telemetry: bad header ({exc})") from None
     allowed = SERVICE_FIELDS.get(service)
-    if allowed is None or start < 0 or not 0 <= n <= 100_000:
+    if allowed is None or not 0 <= n <= 100_000:
         raise ValueError("telemetry: unknown service or bad counts")
-    arrays, offset = {}, 8 + hlen
+    if head["sender_id"].rsplit("/", 1)[-1] != service:
+        raise ValueError(f"telemetry: sender {head['sender_id']!r} is not {service!r}")
+    arrays, offset = {}, _BODY + hlen
     for name, dtype, shape in specs:
         if (name not in allowed and name != LOOP_FIELD) or dtype not in _DTYPES or len(shape) > 1:
             raise ValueError(f"telemetry: unexpected field {name!r} {dtype}")
@@ -140,7 +164,8 @@ def decode_batch(buf: bytes) -> TelemetryBatch:
     if live is not None and not (isinstance(live, dict) and all(
             isinstance(v, int | float) and not isinstance(v, bool) for v in live.values())):
         raise ValueError("telemetry: bad live block")
-    return TelemetryBatch(service, start, arrays, events, final, live)
+    return TelemetryBatch(service, start, arrays, events, final, live, head["sender_id"],
+                          head["seq"], head["stamp_ns"])
 
 
 class TelemetryWriter:
@@ -154,8 +179,10 @@ class TelemetryWriter:
     """
 
     def __init__(self, service: str, put, batch_ticks: int = 100, phase: float = 0.0,
-                 live=None) -> None:
+                 live=None, sender_id: str | None = None) -> None:
         self.service = service
+        self.sender_id = sender_id or service
+        self.seq = 0
         self._put = put
         self._live = live  # () -> dict of numbers, sent with every batch
         self.batch_ticks = batch_ticks
@@ -194,8 +221,10 @@ class TelemetryWriter:
         arrays = {} if self._buffers is None or n == 0 else {
             k: v[:n] for k, v in self._buffers.items()}
         live = None if self._live is None else self._live()
+        self.seq += 1
         self._put(TelemetryBatch(self.service, self._start, arrays, self._events, final,
-                                 live).encode())
+                                 live, self.sender_id, self.seq,
+                                 time.monotonic_ns()).encode())
         self._n = 0
         self._limit = self.batch_ticks
         self._events = []

@@ -5,7 +5,7 @@ clock; the site-local pair is on the site link there).
 
 Sections used: §1 (streams and their types), §2b (CRC-32 trailer), §3 (header), §4
 (JointState, TorqueCommand, PeerPose), §5 (JSON bodies; SiteClock keys), §6 (enum values),
-§1 "Telemetry batches" (TLM2 frames).
+§1 "Telemetry batches" (type 9).
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ SAFETY_STATES = range(0, 7)  # §6: INIT .. ESTOP
 TORQUE_MODES = (1, 2, 3)  # §6: TORQUE, DAMP, ESTOP (0 is not a mode)
 JOINT_STATE_FLAG_BITS = 0b11111  # §6: WRENCH_VALID, AT_JOINT_LIMIT, FAULT, CLUTCH, ESTOP
 PEER_COMMAND_BITS = 0b111  # §6: ENGAGE_REQUEST, CLUTCH, ESTOP_REQUEST
+TYPE_TELEMETRY = 9  # §1, "Telemetry batches"
 
 
 def _floats(buf: bytes, offset: int, count: int) -> list[float]:
@@ -85,18 +86,21 @@ def decode_message(buf: bytes) -> dict:
 
 
 def decode_telemetry(buf: bytes) -> dict:
-    """A telemetry batch (protocol.md §1, "Telemetry batches")."""
-    assert buf[:4] == b"TLM2"
-    buf, (crc,) = buf[:-4], struct.unpack_from("<I", buf, len(buf) - 4)
-    assert zlib.crc32(buf) == crc
-    (h,) = struct.unpack_from("<I", buf, 4)
-    header = json.loads(buf[8:8 + h])
-    offset, n = 8 + h, header["n"]
+    """A telemetry batch (protocol.md §1, "Telemetry batches"): the header of §3 (type 9),
+    a JSON header, the arrays, the trailer of §2b."""
+    body, (crc,) = buf[:-4], struct.unpack_from("<I", buf, len(buf) - 4)
+    assert zlib.crc32(body) == crc
+    magic, version, type_id, slen, reserved, seq, tick, stamp, sid = HEADER.unpack_from(body)
+    assert (magic, version, type_id, reserved) == (b"TL", 2, TYPE_TELEMETRY, bytes(3))
+    assert seq >= 1 and tick >= 0 and slen in range(1, 33)
+    (h,) = struct.unpack_from("<I", body, 64)
+    header = json.loads(body[68:68 + h])
+    offset, n = 68 + h, header["n"]
     sizes = {"float64": 8, "int64": 8, "int8": 1}
     for _name, dtype, shape in header["fields"]:
         offset += n * math.prod(shape) * sizes[dtype]
-    assert offset == len(buf)  # nothing after the arrays
-    return header
+    assert offset == len(body)  # nothing after the arrays
+    return {**header, "sender": sid[:slen].decode("utf-8"), "seq": seq, "tick": tick}
 
 
 def _capture(clock: str, ticks: int) -> list[tuple[str, bytes]]:
@@ -124,11 +128,14 @@ def _capture(clock: str, ticks: int) -> list[tuple[str, bytes]]:
 def test_every_captured_sample_decodes_as_the_document_says(clock, ticks):
     samples = _capture(clock, ticks)
     seen: dict[str, int] = {}
+    batches: dict[str, list[int]] = {}
     for key, payload in samples:
         side, stream = key.split("/", 1)
         if stream.startswith("telemetry/"):
             header = decode_telemetry(payload)
-            assert header["service"] == stream.removeprefix("telemetry/")
+            service = stream.removeprefix("telemetry/")
+            assert header["service"] == service and header["sender"].endswith("/" + service)
+            batches.setdefault(service, []).append(header["seq"])
             seen["telemetry"] = seen.get("telemetry", 0) + 1
             continue
         msg = decode_message(payload)
@@ -140,3 +147,5 @@ def test_every_captured_sample_decodes_as_the_document_says(clock, ticks):
         {"hw/joint_state", "hw/torque_cmd"} if clock == "sim" else {"clock"})
     assert expected <= set(seen), seen
     assert seen["pose"] >= ticks  # both sides' poses, those after the tap joined
+    for service, seqs in batches.items():  # §1: each service numbers its batches from 1
+        assert seqs == list(range(seqs[0], seqs[0] + len(seqs))), (service, seqs)

@@ -139,3 +139,28 @@ def test_a_telemetry_batch_with_one_flipped_bit_is_rejected():
         bad[index] ^= 0x04
         with pytest.raises(ValueError, match="telemetry"):
             decode_batch(bytes(bad))
+
+
+def test_telemetry_batches_carry_the_common_header_numbered_per_service():
+    """protocol.md §1: a batch has the header of every message (type 9), its sender is the
+    batch's service, and a writer numbers its batches 1, 2, ...; a batch that names another
+    sender, or a header with a non-zero reserved byte, is refused."""
+    from services.telemetry import TelemetryBatch, TelemetryWriter, decode_batch
+
+    out: list[bytes] = []
+    writer = TelemetryWriter("slave-hw", out.append, batch_ticks=2, sender_id="lab1/slave-hw")
+    for tick in range(4):
+        writer.add(tick, q_s=np.zeros(7), qd_s=np.zeros(7), wrench_s=np.zeros(6),
+                   loop_ns=np.zeros(2, dtype=np.int64))
+    batches = [decode_batch(b) for b in out]
+    assert [(b.seq, b.start_tick, b.sender_id) for b in batches] == [
+        (1, 0, "lab1/slave-hw"), (2, 2, "lab1/slave-hw")]
+    assert out[0][:4] == b"TL\x02\x09" and batches[1].stamp_ns >= batches[0].stamp_ns > 0
+    forged = TelemetryBatch("slave-hw", 0, {}, sender_id="lab1/master").encode()
+    with pytest.raises(ValueError, match="sender"):
+        decode_batch(forged)
+    import zlib
+    bad = bytearray(out[0][:-4])
+    bad[5] = 1  # a reserved header byte
+    with pytest.raises(ValueError, match="common header"):
+        decode_batch(bytes(bad) + zlib.crc32(bytes(bad)).to_bytes(4, "little"))

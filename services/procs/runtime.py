@@ -227,7 +227,7 @@ class ServiceRuntime:
             self.telemetry = TelemetryWriter(name, self.transport.publisher(key).put,
                                              batch_ticks=batch,
                                              phase=SERVICES.index(name) / len(SERVICES),
-                                             live=self.live)
+                                             live=self.live, sender_id=self.sender_id)
 
     def install_signal_handlers(self) -> None:
         # SIGINT/SIGTERM set self.stop without taking a lock in the handler (a second signal

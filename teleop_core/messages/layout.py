@@ -29,6 +29,7 @@ __all__ = [
     "TYPE_PEER_POSE",
     "TYPE_SITE_CLOCK",
     "TYPE_STATUS",
+    "TYPE_TELEMETRY",
     "TYPE_TORQUE_COMMAND",
 ]
 
@@ -43,6 +44,8 @@ TYPE_LOOP_STATS: Final = 5
 TYPE_SITE_CLOCK: Final = 6
 TYPE_ESTOP: Final = 7
 TYPE_ESTOP_STATE: Final = 8
+#: A telemetry batch (services/telemetry.py): this header, then its own body (protocol.md §1).
+TYPE_TELEMETRY: Final = 9
 
 #: Header: magic, schema_version u8, type u8, sender_len u8, reserved 3 bytes (zero),
 #: seq u64, tick i64, stamp_ns u64, sender_id 32 bytes (UTF-8, zero padded).
