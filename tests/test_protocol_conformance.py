@@ -90,7 +90,7 @@ def decode_telemetry(buf: bytes) -> dict:
     a JSON header, the arrays, the trailer of §2b."""
     body, (crc,) = buf[:-4], struct.unpack_from("<I", buf, len(buf) - 4)
     assert zlib.crc32(body) == crc
-    magic, version, type_id, slen, reserved, seq, tick, stamp, sid = HEADER.unpack_from(body)
+    magic, version, type_id, slen, reserved, seq, tick, _stamp, sid = HEADER.unpack_from(body)
     assert (magic, version, type_id, reserved) == (b"TL", 2, TYPE_TELEMETRY, bytes(3))
     assert seq >= 1 and tick >= 0 and slen in range(1, 33)
     (h,) = struct.unpack_from("<I", body, 64)
