@@ -97,6 +97,7 @@ class Cell:
             "master/pose": self._consumer("slave", "master", "pose"),
             "slave/hw/torque_cmd": self._consumer("slave-hw", "slave", "hw/torque_cmd"),
             "slave/pose": self._consumer("master", "slave", "pose"),
+            "operator/estop": self._consumer("slave-hw", "operator", "estop"),
         }
 
     def _consumer(self, identity: str, side: str, stream: str) -> PayloadLog:
@@ -157,6 +158,27 @@ def test_legitimate_master_pose_reaches_the_slave(cell: Cell) -> None:
         assert cell.logs["master/pose"].wait_payload(b"LEGIT-pose-2")
     finally:
         master.close()
+
+
+@pytest.mark.parametrize(("identity", "reaches"), [("estop", True), ("master", True),
+                                                   ("slave", False), ("recorder", False)])
+def test_only_the_operator_side_may_press_the_emergency_stop(cell: Cell, identity: str,
+                                                             reaches: bool) -> None:
+    """``operator/estop`` (docs/estop.md): the ``estop`` identity of ``teleop estop`` and the
+    operator's controller reach the slave's hardware; another identity's put is dropped by
+    the router (a stop is safe, but a clear from a compromised slave controller is not)."""
+    payload = f"ESTOP-{identity}".encode()
+    button = cell.publisher("--certs", str(cell.certs), "--identity", identity, "--put",
+                            payload.decode(), "--match-timeout", "5", keys=["operator/estop"])
+    try:
+        assert button.expect("READY", "REFUSED", timeout=EVENT_TIMEOUT_S).startswith("READY")
+        button.expect("SENT", timeout=EVENT_TIMEOUT_S)
+        if reaches:
+            assert cell.logs["operator/estop"].wait_payload(payload)
+        else:
+            assert not cell.logs["operator/estop"].wait_payload(payload, GRACE_S)
+    finally:
+        button.close()
 
 
 def _intruder_args(case: str, certs: Path, rogue: Path, cell: Cell) -> tuple[list[str], str]:
