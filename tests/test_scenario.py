@@ -100,7 +100,8 @@ def test_the_library_is_complete_and_valid():
         for e in sc.process_faults:
             assert isinstance(e, ProcessFault)
     assert kinds >= {"delay", "jitter", "loss", "burst_loss", "duplicate", "reorder",
-                     "corrupt", "blackout", "stall", "rate_limit", "kill", "freeze", "restart"}
+                     "corrupt", "blackout", "stall", "rate_limit", "kill", "freeze", "restart",
+                     "estop"}
 
 
 def test_known_failures_fail_the_scenario_only_when_they_pass():
