@@ -58,6 +58,11 @@ SummaryOpt = Annotated[Path | None, typer.Option("--summary-json", help="Write t
 @app.callback()
 def _root() -> None:
     """Networked force-reflecting teleoperation."""
+    import faulthandler
+    import signal
+
+    # A command that seems stuck: `kill -USR1 <pid>` prints every thread's stack to stderr.
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
 
 
 @app.command()

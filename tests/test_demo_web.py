@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 import urllib.request
 import uuid
 
@@ -43,7 +44,13 @@ def test_demo_with_the_web_viewer_prints_it_and_keeps_serving_until_ctrl_c(tmp_p
         page = urllib.request.urlopen(f"http://127.0.0.1:{web}/", timeout=10)
         assert page.status == 200
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(30) in (0, 1), "\n".join(lines[-30:])  # 1: a metric out of bounds
+        try:
+            code = proc.wait(30)
+        except subprocess.TimeoutExpired:  # where it is stuck: every thread's stack
+            proc.send_signal(signal.SIGUSR1)
+            time.sleep(2.0)
+            pytest.fail("not ended 30 s after Ctrl-C:\n" + "\n".join(lines[-80:]))
+        assert code in (0, 1), "\n".join(lines[-30:])  # 1: a metric out of bounds
     finally:
         if proc.poll() is None:
             proc.kill()
