@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import sys
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -145,7 +146,12 @@ def replay(
     try:
         if web:
             sinks = SinkConfig(web=True, web_port=web_port, web_grpc_port=grpc_port)
-            proc = SinkProcesses().start_web(sinks, [str(file)])
+            proc = SinkProcesses().start_web(sinks)
+            try:
+                stream_file(file, sinks.web_grpc_url)
+            except BaseException:
+                _end(proc)  # not left serving nothing
+                raise
             print(f"web viewer: {sinks.web_url}", flush=True)
         else:
             proc = subprocess.Popen([rerun_executable(), str(file)], stdin=subprocess.DEVNULL)
@@ -159,6 +165,18 @@ def replay(
         if wait and proc is not None:
             _end(proc)
     return proc
+
+
+def stream_file(file: Path, grpc_url: str, timeout_s: float = 120.0) -> None:
+    """Send the recording ``file`` into a running server's gRPC proxy under the file's own
+    ids (:mod:`dashboards.stream`), from a child process: the SDK's gRPC client then never
+    lives in the process that serves, which must end at once on Ctrl-C.
+
+    Serving the file this way instead of ``rerun FILE --serve-web`` keeps the idle server at
+    0.0 cores: given the file on its command line, rerun 0.41's server kept one thread busy
+    (0.85 cores) as long as it served, browser or not (docs/recording.md)."""
+    subprocess.run([sys.executable, "-m", "dashboards.stream", str(file), grpc_url],
+                   check=True, timeout=timeout_s, stdin=subprocess.DEVNULL)
 
 
 def _interrupt(signum, frame) -> None:

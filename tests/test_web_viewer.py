@@ -161,3 +161,30 @@ def test_screenshot_shows_the_dashboard_with_both_arms(served):
         browser.wait_for_python(drawn, timeout_s=120, poll_s=2.0)
     except BrowserError:
         pytest.fail(f"the viewer did not draw the recording: {figures} (see {shot_path})")
+
+
+def _cpu_s(pid: int) -> float:
+    import os
+
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def test_the_served_recording_costs_no_cpu_while_nobody_watches(tmp_path):
+    """Given the file on its command line, rerun's server kept a thread busy (0.85 cores) as
+    long as it served; fed the file over gRPC it idles (docs/recording.md)."""
+    import subprocess
+
+    rrd = tmp_path / "recording.rrd"
+    config = load_config(overrides={"run.scenario": "demo", "run.max_ticks": 100})
+    record_reference(config, rrd, recording_id=RECORDING_ID)
+    server = replay(rrd, web=True, web_port=_free_port(), grpc_port=_free_port(), wait=False)
+    try:
+        before = _cpu_s(server.pid)
+        with pytest.raises(subprocess.TimeoutExpired):  # it keeps serving the 3 s
+            server.wait(3.0)
+        assert (_cpu_s(server.pid) - before) / 3.0 < 0.2
+    finally:
+        server.terminate()
+        server.wait(10)
