@@ -173,8 +173,9 @@ def stream_file(file: Path, grpc_url: str, timeout_s: float = 120.0) -> None:
     lives in the process that serves, which must end at once on Ctrl-C.
 
     Serving the file this way instead of ``rerun FILE --serve-web`` keeps the idle server at
-    0.0 cores: given the file on its command line, rerun 0.41's server kept one thread busy
-    (0.85 cores) as long as it served, browser or not (docs/recording.md)."""
+    0.0 cores: given the file on its command line (or on stdin), rerun 0.41's server keeps
+    one thread busy (0.65-0.85 cores) as long as it serves, browser or not
+    (docs/recording.md)."""
     subprocess.run([sys.executable, "-m", "dashboards.stream", str(file), grpc_url],
                    check=True, timeout=timeout_s, stdin=subprocess.DEVNULL)
 
