@@ -61,8 +61,10 @@ def _root() -> None:
     import faulthandler
     import signal
 
-    # A command that seems stuck: `kill -USR1 <pid>` prints every thread's stack to stderr.
-    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    # A command that seems stuck: `kill -USR1 <pid>` prints every thread's stack to stderr
+    # (the process's own: sys.stderr may be a capture without a file descriptor).
+    if sys.__stderr__ is not None:
+        faulthandler.register(signal.SIGUSR1, file=sys.__stderr__, all_threads=True)
 
 
 @app.command()
@@ -278,7 +280,8 @@ def _keep_serving(sinks) -> None:
     # within 30 s; were it to stall again, every thread's stack goes to stderr first).
     import faulthandler
 
-    faulthandler.dump_traceback_later(EXIT_BOUND_S, exit=True)
+    if sys.__stderr__ is not None:
+        faulthandler.dump_traceback_later(EXIT_BOUND_S, exit=True, file=sys.__stderr__)
 
 
 #: After Ctrl-C ends the served recording, the longest the command may take to exit.
