@@ -138,10 +138,14 @@ def replay(
     if not file.is_file():
         raise FileNotFoundError(f"file: {file} does not exist")
     check_rrd_header(file)  # ValueError: the viewer would only say it cannot decode it
-    # With ``wait``, SIGTERM is ours from before the child starts: a SIGTERM that arrives
-    # right after "web viewer: ..." is printed must end the server too, not orphan it.
+    # With ``wait``, SIGTERM and SIGINT are ours from before the child starts: a signal that
+    # arrives right after "web viewer: ..." is printed must end the server too, not orphan
+    # it. SIGINT explicitly: a process started in the background by a non-interactive shell
+    # inherits it ignored (Python then installs no KeyboardInterrupt), and `teleop demo
+    # --viewer web &` served on after Ctrl-C was sent to it.
     main = wait and threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _interrupt) if main else None
+    previous_int = signal.signal(signal.SIGINT, _interrupt) if main else None
     proc = None
     try:
         if web:
@@ -162,6 +166,7 @@ def replay(
     finally:
         if main:
             signal.signal(signal.SIGTERM, previous)
+            signal.signal(signal.SIGINT, previous_int)
         if wait and proc is not None:
             _end(proc)
     return proc

@@ -275,17 +275,6 @@ def _keep_serving(sinks) -> None:
                wait=True)
     except KeyboardInterrupt:
         pass
-    # Everything is written and the server has ended: the command ends within
-    # EXIT_BOUND_S whatever the interpreter's teardown does (once in CI it did not end
-    # within 30 s; were it to stall again, every thread's stack goes to stderr first).
-    import faulthandler
-
-    if sys.__stderr__ is not None:
-        faulthandler.dump_traceback_later(EXIT_BOUND_S, exit=True, file=sys.__stderr__)
-
-
-#: After Ctrl-C ends the served recording, the longest the command may take to exit.
-EXIT_BOUND_S = 10.0
 
 
 @app.command()

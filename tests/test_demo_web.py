@@ -1,6 +1,6 @@
 """``teleop demo --viewer web`` (the real entry point, real processes): it prints the live
 viewer's address at the start, the paths it wrote at the end, and then serves the recording
-at the same address until Ctrl-C."""
+at the same address until Ctrl-C, also when it was started with SIGINT ignored."""
 
 from __future__ import annotations
 
@@ -28,7 +28,10 @@ def test_demo_with_the_web_viewer_prints_it_and_keeps_serving_until_ctrl_c(tmp_p
             "--set", f"transport.prefix=test-{uuid.uuid4().hex[:10]}",
             "--set", f"recorder.sinks.web_port={web}",
             "--set", f"recorder.sinks.web_grpc_port={grpc}"]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    # Started with SIGINT ignored, as a non-interactive shell starts a background job (CI's
+    # own runner may be one): Ctrl-C must still end the serving.
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     lines: list[str] = []
     serving = threading.Event()
 
