@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 import urllib.request
 import uuid
 
@@ -33,13 +32,15 @@ def test_demo_with_the_web_viewer_prints_it_and_keeps_serving_until_ctrl_c(tmp_p
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     lines: list[str] = []
-    serving = threading.Event()
+    serving, dumped = threading.Event(), threading.Event()
 
     def read() -> None:
         for line in proc.stdout:
             lines.append(line.rstrip())
             if line.startswith("web viewer: "):
                 serving.set()
+            if "_run_module_as_main" in line:  # the main thread's last frame (SIGUSR1's dump)
+                dumped.set()
 
     threading.Thread(target=read, daemon=True).start()
     try:
@@ -51,7 +52,7 @@ def test_demo_with_the_web_viewer_prints_it_and_keeps_serving_until_ctrl_c(tmp_p
             code = proc.wait(30)
         except subprocess.TimeoutExpired:  # where it is stuck: every thread's stack
             proc.send_signal(signal.SIGUSR1)
-            time.sleep(2.0)
+            dumped.wait(10.0)
             pytest.fail("not ended 30 s after Ctrl-C:\n" + "\n".join(lines[-80:]))
         assert code in (0, 1), "\n".join(lines[-30:])  # 1: a metric out of bounds
     finally:

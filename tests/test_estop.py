@@ -119,10 +119,11 @@ def test_teleop_estop_holds_a_realtime_cell_whose_slave_controller_is_frozen():
         try:
             done["press"] = _cli(run, config)
             done["t_press"] = time.monotonic() - done["t0"]
-        finally:
-            time.sleep(0.5)
+        finally:  # half a second of the arm's clock frozen, then a second running
+            run.wait_progress("slave-hw", run.progress.get("slave-hw", 0) + 500, 60)
             procs["slave"].send_signal(signal.SIGCONT)
-        time.sleep(1.0)  # the controller's commands flow again; the latch must hold
+        # the controller's commands flow again; the latch must hold
+        run.wait_progress("slave-hw", run.progress.get("slave-hw", 0) + 1000, 60)
         done["clear"] = _cli(run, config, "--clear")
 
     run = run_cell(config, control=control, timeout_s=240)
