@@ -163,18 +163,12 @@ def test_screenshot_shows_the_dashboard_with_both_arms(served):
         pytest.fail(f"the viewer did not draw the recording: {figures} (see {shot_path})")
 
 
-def _cpu_s(pid: int) -> float:
-    import os
-
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def test_the_served_recording_costs_no_cpu_while_nobody_watches(tmp_path):
-    """Given the file on its command line, rerun's server kept a thread busy (0.85 cores) as
-    long as it served; fed the file over gRPC it idles (docs/recording.md)."""
+    """Given the file on its command line, rerun's server kept a thread busy (0.65-0.85
+    cores) as long as it served; fed the file over gRPC it idles (docs/recording.md)."""
     import subprocess
+
+    from services.bench.procstat import process_cpu_s as _cpu_s
 
     rrd = tmp_path / "recording.rrd"
     config = load_config(overrides={"run.scenario": "demo", "run.max_ticks": 100})
