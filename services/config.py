@@ -90,6 +90,12 @@ class RunConfig(BaseModel):
     #: At most a minute of ticks (60 x rate_hz, checked below): a longer delay is no
     #: teleoperation, and the receivers would hold a minute of messages.
     delay_ticks: int = Field(default=1, ge=1, le=round(MAX_WAIT_S * MAX_RATE_HZ))
+    #: Each controller sends its pose to the peer every this many ticks (1: every tick);
+    #: both loops still run every tick, against the newest peer pose (a zero-order hold,
+    #: which adds up to ``pose_period_ticks − 1`` ticks to the cross-site delay: the stability
+    #: checks count it, docs/equations.md "Split rate"). At most half of
+    #: ``safety.stale_ticks`` (checked below): one lost pose must never trip the watchdog.
+    pose_period_ticks: int = Field(default=1, ge=1, le=100)
     #: At most an hour at 1 kHz: the orchestrator and the reference loop hold the run's
     #: records in memory (~750 bytes a tick, 2.7 GB). None: the operator script's length.
     max_ticks: int | None = Field(default=None, ge=1, le=MAX_RUN_TICKS)
@@ -269,6 +275,17 @@ class CellConfig(BaseModel):
                     f"{site}.physics.control_period_s: {got} s does not match run.rate_hz "
                     f"= {self.run.rate_hz} Hz"
                 )
+        return self
+
+    @model_validator(mode="after")
+    def _pose_rate(self) -> CellConfig:
+        """A pose every ``run.pose_period_ticks``: two periods within the watchdog."""
+        period, stale = self.run.pose_period_ticks, self.safety.stale_ticks
+        if 2 * period > stale:
+            raise ValueError(
+                f"run.pose_period_ticks: {period} is more than half of safety.stale_ticks "
+                f"({stale}): one lost pose would trip the watchdog"
+            )
         return self
 
     @model_validator(mode="after")

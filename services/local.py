@@ -6,7 +6,8 @@ in lockstep; the two pose streams between the sites pass through delay lines of
 networked services reproduce exactly in ``--clock sim``.
 
 Order of one tick k: both hardware states of tick k are read; each controller takes the
-newest peer sample of tick ≤ k − d; both torques are applied for one control period.
+newest peer sample of tick ≤ k − d; both torques are applied for one control period. Poses
+cross every ``run.pose_period_ticks`` ticks (:mod:`services.nodes.pose_schedule`).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from services.nodes import build
+from services.nodes.pose_schedule import PoseSchedule
 from services.nodes.samples import ControllerOutput, PoseSample
 from services.records import Records, Transition, passivity_row
 from sim_hw.scenarios import Scenario
@@ -94,6 +96,7 @@ def run_reference(
     n = config.run.max_ticks or scenario.ticks(period)
     rec = Records(n, master_arm.arm.dof, slave_arm.arm.dof)
     to_slave, to_master = _DelayLine(config.run.delay_ticks), _DelayLine(config.run.delay_ticks)
+    schedule = PoseSchedule.of(config)
     compute = {"master": [], "slave": []}
     clock = time.perf_counter_ns
     t0 = time.perf_counter()
@@ -105,8 +108,9 @@ def run_reference(
         out_s = slave_ctl.step(k, ss.q, ss.qd, ss.wrench, to_slave.at(k))
         compute["master"].append(t1 - t)
         compute["slave"].append(clock() - t1)
-        to_slave.push(out_m.pose_out)
-        to_master.push(out_s.pose_out)
+        if schedule.due(k):
+            to_slave.push(out_m.pose_out)
+            to_master.push(out_s.pose_out)
         master_arm.apply(out_m.tau)
         slave_arm.apply(out_s.tau)
         record_tick(rec, k, master_arm, ss, out_m, out_s)

@@ -26,6 +26,9 @@ from services.config import ConfigError, load_config
         ({"run.rate_hz": 500.0, "slave_site.physics.control_period_s": 0.001},
          "slave_site.physics.control_period_s"),
         ({"control.gains.master": {"stiffness_n_per_m": [1, 1, 1]}}, "master"),
+        ({"run.pose_period_ticks": 0}, "run.pose_period_ticks"),
+        ({"run.pose_period_ticks": 11}, "run.pose_period_ticks"),  # 2 x 11 > 20 stale ticks
+        ({"run.pose_period_ticks": 4, "safety.stale_ticks": 7}, "run.pose_period_ticks"),
     ],
 )
 def test_invalid_fields_are_named(overrides, field):

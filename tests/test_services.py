@@ -36,8 +36,11 @@ def transitions(records, side: str) -> list[tuple[int, str]]:
     return [(t.tick, t.change) for t in records.transitions if t.side == side]
 
 
-def test_networked_lockstep_reproduces_the_reference_bit_for_bit():
-    config = cell_config(**{"run.max_ticks": 1500})
+@pytest.mark.parametrize("pose_period", [1, 4])
+def test_networked_lockstep_reproduces_the_reference_bit_for_bit(pose_period):
+    """Also with the split-rate coupling (a pose every 4 ticks): the controllers wait for
+    the peer's poses of its send ticks only, and the reference holds them the same way."""
+    config = cell_config(**{"run.max_ticks": 1500, "run.pose_period_ticks": pose_period})
     run = run_cell(config)
     assert run.ok, run.exit_codes
     reference = run_reference(config).records
@@ -47,6 +50,9 @@ def test_networked_lockstep_reproduces_the_reference_bit_for_bit():
     ]
     assert all(final["rejected"] == {} or not any(final["rejected"].values())
                for final in run.finals.values())
+    engaged = run.records.arrays["state_s"][200:] == SafetyState.ENGAGED
+    ages = run.records.arrays["age_s"][200:][engaged]  # d = 1, plus the hold
+    assert sorted(set(ages.tolist())) == list(range(1, pose_period + 1))
 
 
 def _kill_at(service: str, tick: int, then=None):

@@ -152,6 +152,12 @@ def test_delay_impairments_count_in_the_round_trip():
     assert configured_rtt_ticks(cfg) == 2 + 24 + 10
 
 
+def test_the_split_rate_hold_counts_in_the_round_trip():
+    """A pose every 4 ticks is up to 3 ticks older when used, each way."""
+    cfg = load_config(None, {"run": {"pose_period_ticks": 4, "delay_ticks": 2}}, environ={})
+    assert configured_rtt_ticks(cfg) == 2 * (2 + 3)
+
+
 def test_unloadable_config_exits_2(tmp_path, capsys):
     assert tune_command(write(tmp_path, "[control]\nno_such_field = 1\n")) == 2
     assert "no_such_field" in capsys.readouterr().err

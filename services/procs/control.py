@@ -3,7 +3,8 @@
 Per tick k: take ``hw/joint_state`` of tick k from this site's hardware, take the peer's
 pose — in lockstep exactly the newest one of tick ≤ k − d (the configured cross-site
 delay), in realtime the newest received — run the node (safety machine, law, limits) and
-publish ``hw/torque_cmd`` and this side's ``pose``.
+publish ``hw/torque_cmd``, and this side's ``pose`` at the ticks the split-rate schedule
+says (every ``run.pose_period_ticks``: :mod:`services.nodes.pose_schedule`).
 
 In lockstep a controller waits for the peer pose of tick k − d while the peer is present;
 when the peer's liveliness token is gone it stops waiting, the pose goes stale and the
@@ -19,6 +20,7 @@ import logging
 import time
 
 from services.nodes import build
+from services.nodes.pose_schedule import PoseSchedule
 from services.procs import required_services
 from services.procs.realtime import enter_realtime
 from services.procs.runtime import ServiceRuntime
@@ -130,10 +132,13 @@ def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool, resender: _Resen
     return None
 
 
-def _wait_peer(rt, peers: _PeerBuffer, tick: int, peer_name: str, resender: _Resender):
-    """Lockstep: wait until the peer pose of ``tick`` is here, the peer is gone, or late."""
+def _wait_peer(rt, peers: _PeerBuffer, tick: int, peer_name: str, resender: _Resender,
+               period: int = 1):
+    """Lockstep: wait until the peer pose of ``tick`` (a tick the peer sends at) is here,
+    the peer is gone, or late; only while the peer is in step (its pose of the send tick
+    before, ``tick − period``, came)."""
     peers.pull()
-    if tick < 0 or peers.lagging or peers.newest_tick < tick - 1:
+    if tick < 0 or peers.lagging or peers.newest_tick < tick - period:
         return
     deadline = time.monotonic() + rt.config.run.lockstep_timeout_s
     mark = peers.inbox.progress()
@@ -161,6 +166,7 @@ def main(config, name: str) -> int:
     hw_name = f"{name}-hw"
     lockstep = config.run.clock == "sim"
     d = config.run.delay_ticks
+    schedule = PoseSchedule.of(config)
     period_ns = round(1e9 / config.run.rate_hz)
     joint_inbox = rt.inbox(rt.side, "hw/joint_state", JointState, fifo=lockstep, sender=hw_name)
     peers = _PeerBuffer(
@@ -179,6 +185,11 @@ def main(config, name: str) -> int:
         pub.wait_matched(config.run.startup_timeout_s)
     tick = 0
     resender = _Resender()
+    last_used = last_pose = sent_at = None
+
+    def last_pose_pair(make):
+        return () if make is None else ((pose_pub, make),)
+
     try:
         while not rt.stop.is_set():
             js = _wait_joint_state(rt, joint_inbox, tick, hw_name, lockstep, resender)
@@ -188,7 +199,8 @@ def main(config, name: str) -> int:
             tick = js.tick
             peers.now_tick = tick
             if lockstep:
-                _wait_peer(rt, peers, tick - d, peer_name, resender)
+                _wait_peer(rt, peers, schedule.newest_sent(tick - d), peer_name, resender,
+                           schedule.period_ticks)
                 item = peers.at(tick - d)
             else:
                 peers.pull()
@@ -216,10 +228,13 @@ def main(config, name: str) -> int:
                 return pose_msg(pose_pub, sample, used)
 
             torque_pub.put(make_torque())
-            if not lockstep and used is not None:
-                stats.latency(used.stamp_ns)
-            pose_pub.put(make_pose())
-            resender.sent((torque_pub, make_torque), (pose_pub, make_pose))
+            if not lockstep and used is not None and used is not last_used:
+                stats.latency(used.stamp_ns)  # once per pose: a held one is no new hop
+            last_used = used
+            if schedule.newest_sent(tick) != sent_at:  # realtime: also after a missed one
+                pose_pub.put(make_pose())
+                last_pose, sent_at = make_pose, schedule.newest_sent(tick)
+            resender.sent((torque_pub, make_torque), *last_pose_pair(last_pose))
             stats.end()
             # The age reported is the one the watchdog judged (site_clock.RealtimeAge).
             _report(rt, master, tick, out, echo_tick, stats.last())

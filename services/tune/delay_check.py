@@ -44,15 +44,17 @@ def passivity_enabled(config) -> bool:
 
 
 def configured_rtt_ticks(config) -> int:
-    """Round trip of the cell in ticks: ``run.delay_ticks`` each way plus the fixed
-    ``delay`` impairments on the two pose streams (jitter and timed windows ignored)."""
+    """Round trip of the cell in ticks: ``run.delay_ticks`` each way, plus the worst
+    case of the split-rate hold each way (``run.pose_period_ticks − 1``:
+    :mod:`services.nodes.pose_schedule`), plus the fixed ``delay`` impairments on the two
+    pose streams (jitter and timed windows ignored)."""
     rate = config.run.rate_hz
     extra = 0
     for imp in config.impairments:
         if getattr(imp, "kind", None) == "delay" and imp.stream in ("master/pose",
                                                                     "slave/pose"):
             extra += imp.delay_ticks or round(imp.delay_ms * rate / 1000.0)
-    return 2 * config.run.delay_ticks + extra
+    return 2 * (config.run.delay_ticks + config.run.pose_period_ticks - 1) + extra
 
 
 def axis_loop(p: AxisPlant, wall: bool, rotation_free: bool = False,
