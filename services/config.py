@@ -90,11 +90,12 @@ class RunConfig(BaseModel):
     #: At most a minute of ticks (60 x rate_hz, checked below): a longer delay is no
     #: teleoperation, and the receivers would hold a minute of messages.
     delay_ticks: int = Field(default=1, ge=1, le=round(MAX_WAIT_S * MAX_RATE_HZ))
-    #: Each controller sends its pose to the peer every this many ticks (1: every tick);
-    #: both loops still run every tick, against the newest peer pose (a zero-order hold,
-    #: which adds up to ``pose_period_ticks − 1`` ticks to the cross-site delay: the stability
-    #: checks count it, docs/equations.md "Split rate"). At most half of
-    #: ``safety.stale_ticks`` (checked below): one lost pose must never trip the watchdog.
+    #: Each controller sends its pose to the peer every this many ticks (1: every tick,
+    #: the paper's coupling); both loops still run every tick, against the newest peer
+    #: pose (a zero-order hold, which adds up to ``pose_period_ticks − 1`` ticks to the
+    #: cross-site delay: the stability checks count it, docs/equations.md "Split rate").
+    #: Both sites must agree. At most half of ``safety.stale_ticks`` (checked below): one
+    #: lost pose must never trip the watchdog.
     pose_period_ticks: int = Field(default=1, ge=1, le=100)
     #: At most an hour at 1 kHz: the orchestrator and the reference loop hold the run's
     #: records in memory (~750 bytes a tick, 2.7 GB). None: the operator script's length.
