@@ -5,18 +5,25 @@
 #   remote_site:   slave, slave-hw   ── remote-router ───┘
 #
 # Every service is a Zenoh client of its own site's router; the site routers join through
-# the central router, the only path between the sites. Configs come from ./deploy.
+# the central router, the only path between the sites. Configs come from ./deploy. Both
+# networks are internal: nothing in the stack reaches beyond this machine.
 #
-#   docker compose up --build                      # lockstep demo, then the services exit
+#   docker compose -p teleop up --build            # lockstep demo, then the services exit
 #   TELEOP_CLOCK=realtime docker compose up        # wall-clock loops
 #   docker compose --profile recorder up           # + the recorder: ./recordings/teleop.rrd
 #   docker compose --profile impairment up         # + netem delay/loss on the router
 #   TELEOP_RECORDING_ID=run-42 docker compose up   # one recording id for every service
-name: teleop
-
+#   TELEOP_BASE_IMAGE=teleop-base:bookworm docker compose build   # no registry: .ci/base-image
+#
+# Compose v2 (`docker compose`) and v1 (Debian's `docker-compose` 1.29) both read this file,
+# hence no top-level `name:` (v1 rejects it): the project name is `-p NAME`, or the folder's.
 x-teleop: &teleop
-  image: teleop:0.1.0
-  build: .
+  image: ${TELEOP_IMAGE:-teleop:0.1.0}
+  build:
+    context: .
+    args:
+      # python:3.11-slim unless a local base is given (.ci/base-image, docs/deployment.md).
+      BASE: ${TELEOP_BASE_IMAGE:-python:3.11-slim}
   init: true
   volumes:
     - ./deploy:/deploy:ro
@@ -88,7 +95,7 @@ services:
     command: ["run", "recorder", "--config", "/deploy/recorder.toml"]
     volumes:
       - ./deploy:/deploy:ro
-      - ./recordings:/recordings
+      - ${TELEOP_RECORDINGS:-./recordings}:/recordings
     networks: [operator_site]
     depends_on: [router]
 
@@ -106,5 +113,7 @@ services:
     depends_on: [router]
 
 networks:
-  operator_site: {}
-  remote_site: {}
+  operator_site:
+    internal: true
+  remote_site:
+    internal: true

@@ -170,9 +170,11 @@ def test_optional_services_have_profiles_and_everyone_shares_one_recording_id():
     assert host_path(impairment, impairment["entrypoint"][1]).is_file()
 
 
-def test_dockerfile_builds_from_python_311_slim_and_copies_every_package():
+def test_dockerfile_builds_from_python_311_slim_by_default_and_copies_every_package():
     lines = [ln.strip() for ln in (ROOT / "Dockerfile").read_text().splitlines()]
-    assert lines[[ln.startswith("FROM") for ln in lines].index(True)] == "FROM python:3.11-slim"
+    # The base is a build argument (.ci/base-image makes a local one); its default stays.
+    assert lines[[ln.startswith("FROM") for ln in lines].index(True)] == "FROM ${BASE}"
+    assert "ARG BASE=python:3.11-slim" in lines[:lines.index("FROM ${BASE}")]
     copied = [p for ln in lines if ln.startswith("COPY ") for p in ln.split()[1:-1]]
     for source in copied:
         assert (ROOT / source).exists(), source
