@@ -295,8 +295,8 @@ class ComposeStack:
         for col in self._collectors:
             col.close()
         # One at a time (docs/deployment.md, a router's close), the site routers first:
-        # stopped after the central one, both ran past their 1.5 s grace (exit 143) in the
-        # first run of this test here.
+        # stopped within a second or two after the central one, they ran past their 1.5 s
+        # stop grace (exit 143) in each of 4 tries here; first, they exited 0 (3 of 3).
         for router in ("operator-router", "remote-router", "router"):
             self.compose("stop", "-t", "10", router, timeout=60)
         return self.exit_codes()

@@ -151,6 +151,9 @@ def test_sites_are_joined_only_by_the_central_router():
     assert nets["router"] == {"operator_site", "remote_site"}
     assert nets["master"] == nets["master-hw"] == nets["operator-router"] == {"operator_site"}
     assert nets["slave"] == nets["slave-hw"] == nets["remote-router"] == {"remote_site"}
+    # Nothing of the stack reaches beyond the machine (tests/test_compose.py runs it).
+    assert {n: d.get("internal") for n, d in load_compose()["networks"].items()} == {
+        "operator_site": True, "remote_site": True}
 
 
 def test_optional_services_have_profiles_and_everyone_shares_one_recording_id():
