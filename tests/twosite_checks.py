@@ -33,7 +33,8 @@ def assert_equals_reference(collector: Collector, cfg, reference: Records | None
     assert metrics == build_summary(reference, cfg, {})["metrics"]
     rejected = {name: sum(final["rejected"].values()) for name, final in
                 collector.finals.items()}
-    assert rejected == {"master-hw": 0, "master": 0, "slave": 0, "slave-hw": 0}
+    assert rejected == {"master-hw": 0, "master": 0, "slave": 0, "slave-hw": 0}, \
+        {name: final["rejected"] for name, final in collector.finals.items()}
     return reference
 
 

@@ -35,8 +35,12 @@ __all__ = ["PEER_REPORT_MAX_AGE_S", "REPORT_EVERY_TICKS", "EStopLatch", "Hardwar
 
 log = logging.getLogger(__name__)
 
-#: A report goes out at every change and at least this often (ticks).
+#: A report goes out at every change and at least this often (ticks) ...
 REPORT_EVERY_TICKS = 100
+#: ... and this often in time (s): the receiver's filter takes stamps more than 0.5 s apart
+#: as a new track (``StreamFilter``, counted ``out_of_order`` until confirmed), which 100
+#: ticks of a lockstep run slower than 200 ticks/s were (a loaded 2-core machine).
+REPORT_EVERY_S = 0.2
 #: Realtime: the other site's report is trusted for "at rest" this long after it arrived.
 PEER_REPORT_MAX_AGE_S = 0.5
 
@@ -113,6 +117,7 @@ class HardwareEStop:
         self._speed = 0.0
         self._tick = 0
         self._reported = -REPORT_EVERY_TICKS
+        self._reported_at = time.monotonic()
         self._peer_report = None  # (rx_monotonic_s, EStopState)
         self._logged_refusal = ""
 
@@ -141,7 +146,8 @@ class HardwareEStop:
             payload = self._button.try_recv()
         if self.latch.latched and self._speed_of_peer is None:
             self._take_peer_report()  # kept current while it may be needed
-        if self._tick - self._reported >= REPORT_EVERY_TICKS:
+        if self._tick - self._reported >= REPORT_EVERY_TICKS \
+                or time.monotonic() - self._reported_at >= REPORT_EVERY_S:
             self._send()
 
     def _take(self, payload: bytes) -> None:
@@ -197,7 +203,7 @@ class HardwareEStop:
                          latch=latch.latch, at_rest=latch.at_rest(self._speed),
                          speed_rad_per_s=min(self._speed, 1000.0), refused=latch.refused)
         pub.put(msg)
-        self._reported = self._tick
+        self._reported, self._reported_at = self._tick, time.monotonic()
 
     def finals(self) -> dict:
         """What the service reports at its end: the latched intervals and refusals."""
