@@ -151,6 +151,9 @@ def test_sites_are_joined_only_by_the_central_router():
     assert nets["router"] == {"operator_site", "remote_site"}
     assert nets["master"] == nets["master-hw"] == nets["operator-router"] == {"operator_site"}
     assert nets["slave"] == nets["slave-hw"] == nets["remote-router"] == {"remote_site"}
+    # Nothing of the stack reaches beyond the machine (tests/test_compose.py runs it).
+    assert {n: d.get("internal") for n, d in load_compose()["networks"].items()} == {
+        "operator_site": True, "remote_site": True}
 
 
 def test_optional_services_have_profiles_and_everyone_shares_one_recording_id():
@@ -170,9 +173,11 @@ def test_optional_services_have_profiles_and_everyone_shares_one_recording_id():
     assert host_path(impairment, impairment["entrypoint"][1]).is_file()
 
 
-def test_dockerfile_builds_from_python_311_slim_and_copies_every_package():
+def test_dockerfile_builds_from_python_311_slim_by_default_and_copies_every_package():
     lines = [ln.strip() for ln in (ROOT / "Dockerfile").read_text().splitlines()]
-    assert lines[[ln.startswith("FROM") for ln in lines].index(True)] == "FROM python:3.11-slim"
+    # The base is a build argument (.ci/base-image makes a local one); its default stays.
+    assert lines[[ln.startswith("FROM") for ln in lines].index(True)] == "FROM ${BASE}"
+    assert "ARG BASE=python:3.11-slim" in lines[:lines.index("FROM ${BASE}")]
     copied = [p for ln in lines if ln.startswith("COPY ") for p in ln.split()[1:-1]]
     for source in copied:
         assert (ROOT / source).exists(), source
