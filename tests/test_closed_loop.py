@@ -60,6 +60,35 @@ def test_steady_contact_force_reflection_within_5pct(contact_ideal):
     assert late.std() <= max(early.std(), 0.02 * fc.mean()), "no growing oscillation"
 
 
+def test_eq31_leaves_out_a_redundancy_term_that_is_negligible_here(contact_ideal):
+    """Eq. (31) is the slave's equilibrium projected onto the task with the dynamically
+    consistent inverse J̄ = M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹: K_ps e + F_ext + J̄ᵀ τ_red = 0; the paper (and
+    the force-reflection metric) drop J̄ᵀ τ_red. Against the wall it is below 0.5 % of the
+    contact force (0.007 % in the demo: docs/equations.md)."""
+    from services.nodes import build
+    from sim_hw.gravity import GravityModel
+
+    config, result = contact_ideal
+    rec = result.records
+    hold = np.nonzero(rec.phase == "hold")[0]
+    late = hold[hold.size // 2::20]
+    ctl = build.build_slave_control(config).controller
+    dyn = GravityModel.for_slave(config.slave_site)
+    try:
+        dropped = []
+        for k in late:
+            q, qd = rec["q_s"][k], rec["qd_s"][k]
+            data = ctl.model.compute_unchecked(q)
+            J, M_inv = data.J_base, np.linalg.inv(dyn.mass_matrix(q))
+            J_bar = M_inv @ J.T @ np.linalg.inv(J @ M_inv @ J.T)
+            dropped.append((J_bar.T @ ctl.redundancy(data, qd))[:3])
+    finally:
+        dyn.close()
+    f_contact = np.linalg.norm(rec["wrench_s"][late, :3].mean(axis=0))
+    assert f_contact > 5.0
+    assert np.linalg.norm(np.mean(dropped, axis=0)) < 0.005 * f_contact
+
+
 def test_release_lyapunov_does_not_increase_and_system_rests():
     config, result = run("release")
     rec = result.records
