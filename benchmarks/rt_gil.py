@@ -26,7 +26,7 @@ import uuid
 import numpy as np
 
 from services.bench.procstat import CpuSampler
-from services.orchestrator import free_port
+from services.transport.ports import free_port
 
 
 def _config(prefix: str, listen: list[str], connect: list[str]):

@@ -23,7 +23,7 @@ import time
 import uuid
 
 from services.bench.procstat import CpuSampler
-from services.orchestrator import free_port
+from services.transport.ports import free_port
 
 
 def _child(kind: str, endpoint: str, prefix: str) -> None:

@@ -32,7 +32,7 @@ import zenoh
 
 from services.bench.procstat import CpuSampler
 from services.bench.zenoh_raw import open_session
-from services.orchestrator import free_port
+from services.transport.ports import free_port
 
 PAYLOAD = bytes(200)
 

@@ -14,8 +14,8 @@ from typer.testing import CliRunner
 from services.cli import app
 from services.config import load_config
 from services.deploy.launch import spawn, write_config
-from services.orchestrator import free_port
 from services.security import init_certs
+from services.transport.ports import free_port
 
 pytestmark = pytest.mark.timeout(120)
 

@@ -21,6 +21,7 @@ from dashboards.record import record_reference
 from dashboards.report import find_rrd, replay, report
 from services.config import load_config
 from services.summary import build_summary
+from services.transport.ports import free_port
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -82,16 +83,10 @@ def test_find_rrd_accepts_a_file_or_a_run_directory(run_dir, tmp_path):
         find_rrd(tmp_path)
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_replay_web_serves_the_recording_on_loopback(run_dir):
     _, _, out = run_dir
-    port = _free_port()
-    proc = replay(out / "recording.rrd", web=True, web_port=port, grpc_port=_free_port(),
+    port = free_port()
+    proc = replay(out / "recording.rrd", web=True, web_port=port, grpc_port=free_port(),
                   wait=False)
     try:
         with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as r:
@@ -105,11 +100,11 @@ def test_replay_web_serves_the_recording_on_loopback(run_dir):
 
 def test_sigterm_to_teleop_replay_ends_its_web_server(run_dir):
     _, _, out = run_dir
-    port = _free_port()
+    port = free_port()
     cli = subprocess.Popen(
         [sys.executable, "-c", "from services.cli import app; app()", "replay",
          str(out / "recording.rrd"), "--web", "--web-port", str(port),
-         "--grpc-port", str(_free_port())],
+         "--grpc-port", str(free_port())],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         for line in cli.stdout:  # blocks until the server says it serves

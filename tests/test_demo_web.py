@@ -13,7 +13,7 @@ import uuid
 
 import pytest
 
-from services.orchestrator import free_port
+from services.transport.ports import free_port
 
 pytestmark = pytest.mark.timeout(240)
 

@@ -15,9 +15,9 @@ import pytest
 from services.config import load_config
 from services.deploy.launch import router_argv, spawn, write_config
 from services.deploy.topology import CLIENT_OVERRIDES, client_of, router_of
-from services.orchestrator import free_port
 from services.router import router_zenoh_config
 from services.transport import FifoMailbox, Transport, ZenohConfig
+from services.transport.ports import free_port
 
 pytestmark = pytest.mark.timeout(120)
 

@@ -15,6 +15,7 @@ from dashboards.readback import load_recording
 from services.recorder import RerunSink, SinkConfig, paths
 from services.recorder.sinks import SinkProcesses
 from services.records import Records
+from services.transport.ports import free_port
 from teleop_core.messages import SafetyState
 
 
@@ -138,14 +139,8 @@ def test_error_plots_skip_ticks_that_are_not_engaged(tmp_path):
     assert rows[paths.FORCE_NORMS] == 20
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_web_sink_serves_the_bundled_viewer_on_loopback():
-    config = SinkConfig(web=True, web_port=_free_port(), web_grpc_port=_free_port())
+    config = SinkConfig(web=True, web_port=free_port(), web_grpc_port=free_port())
     sink = RerunSink("teleop-test", "web", config)
     try:
         assert sink._procs.web_served

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from security_peer import REPO_ROOT, SecurityPeer
-from transport_fixtures import EVENT_TIMEOUT_S, free_tcp_port, unique_prefix
+from transport_fixtures import EVENT_TIMEOUT_S, free_port, unique_prefix
 
 from dashboards.readback import load_recording
 from services.config import load_config
@@ -92,7 +92,7 @@ def test_cell_runs_through_a_tls_router_with_the_default_policy(tmp_path: Path) 
     init_certs(certs)
     policy_file = tmp_path / "policy.json"
     policy_file.write_text(default_policy().model_dump_json())
-    prefix, endpoint = unique_prefix(), tls_endpoint("127.0.0.1", free_tcp_port())
+    prefix, endpoint = unique_prefix(), tls_endpoint("127.0.0.1", free_port())
     router = SecurityPeer(
         "router", "--listen", endpoint, "--certs", str(certs), "--prefix", prefix,
         "--policy", str(policy_file),

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 from security_peer import SecurityPeer
-from transport_fixtures import EVENT_TIMEOUT_S, free_tcp_port, unique_prefix
+from transport_fixtures import EVENT_TIMEOUT_S, free_port, unique_prefix
 
 from services.security import (
     DEFAULT_IDENTITIES,
@@ -84,7 +84,7 @@ class Cell:
 
     def __init__(self, certs: Path, tmp: Path, policy) -> None:
         self.certs, self.prefix = certs, unique_prefix()
-        self.endpoint = tls_endpoint("127.0.0.1", free_tcp_port())
+        self.endpoint = tls_endpoint("127.0.0.1", free_port())
         policy_file = tmp / "policy.json"
         policy_file.write_text(policy.model_dump_json())
         self.router = SecurityPeer(
@@ -289,7 +289,7 @@ def test_router_acl_does_not_protect_a_listening_peer(certs: Path, peer_acl: boo
     """A peer that listens accepts any CA-signed identity directly, bypassing the router:
     only access control in that peer's own config protects it."""
     prefix = unique_prefix()
-    endpoint = tls_endpoint("127.0.0.1", free_tcp_port())
+    endpoint = tls_endpoint("127.0.0.1", free_port())
     overrides = tls_identity_overrides(certs, "slave-hw", listen=True)
     if peer_acl:
         overrides.update(access_control_overrides(default_policy(), prefix=prefix))
@@ -333,7 +333,7 @@ def usrpwd_cell(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str,
     users = write_dictionary(tmp / "users.txt", {"master": "pw-master", "slave": "pw-slave"})
     policy_file = tmp / "policy.json"
     policy_file.write_text(default_policy("usrpwd").model_dump_json())
-    prefix, endpoint = unique_prefix(), f"tcp/127.0.0.1:{free_tcp_port()}"
+    prefix, endpoint = unique_prefix(), f"tcp/127.0.0.1:{free_port()}"
     router = SecurityPeer(
         "router", "--listen", endpoint, "--prefix", prefix, "--dictionary", str(users),
         "--policy", str(policy_file),

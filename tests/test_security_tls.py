@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from transport_fixtures import free_tcp_port, unique_prefix
+from transport_fixtures import free_port, unique_prefix
 
 from services.security import (
     default_policy,
@@ -105,7 +105,7 @@ def test_tls_only_router_cannot_open_a_plain_tcp_listener(certs) -> None:
     """Even if someone adds a tcp/ listener by hand, Zenoh refuses to open it."""
     overrides = tls_identity_overrides(certs.directory, "router", listen=True)
     cfg = ZenohConfig(
-        mode="router", listen=[f"tcp/127.0.0.1:{free_tcp_port()}"], json5_overrides=overrides
+        mode="router", listen=[f"tcp/127.0.0.1:{free_port()}"], json5_overrides=overrides
     )
     with pytest.raises(zenoh.ZError, match="Unsupported protocol: tcp"):
         Transport(cfg).open()
@@ -121,7 +121,7 @@ def test_verify_name_on_connect_checks_the_router_san(certs, verify: bool) -> No
     ca_key = serialization.load_pem_private_key((base / "ca.key").read_bytes(), None)
     ca_cert = load_pem_x509_certificate((base / "ca.pem").read_bytes())
     issue_identity(base, "far", ca_key, ca_cert, hosts=["router.example.org"], loopback=False)
-    prefix, endpoint = unique_prefix(), tls_endpoint("127.0.0.1", free_tcp_port())
+    prefix, endpoint = unique_prefix(), tls_endpoint("127.0.0.1", free_port())
     with Transport(router_config(base, [endpoint], policy=None, identity="far", prefix=prefix)):
         overrides = tls_identity_overrides(base, "master")
         overrides[TLS + "verify_name_on_connect"] = verify

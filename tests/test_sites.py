@@ -11,7 +11,7 @@ import pytest
 
 from services.config import load_config
 from services.deploy.sites import site_configs
-from services.orchestrator import free_port
+from services.transport.ports import free_port
 
 pytestmark = pytest.mark.timeout(240)
 

@@ -17,10 +17,11 @@ import pytest
 
 from services.config import load_config, with_updates
 from services.deploy.launch import spawn, write_config
-from services.orchestrator import free_port, run_cell
+from services.orchestrator import run_cell
 from services.procs import EXTRA_SERVICES, SERVICES
 from services.stopping import STOP_GRACE_S
 from services.transport import Transport
+from services.transport.ports import free_port
 
 pytestmark = pytest.mark.timeout(180)
 

@@ -13,7 +13,6 @@ it (tests/conftest.py, ``requires_system``).
 from __future__ import annotations
 
 import base64
-import socket
 
 import numpy as np
 import pytest
@@ -26,6 +25,7 @@ from dashboards.report import replay
 from services.config import load_config
 from services.recorder import SinkConfig, paths
 from services.recorder.scene import ARM_COLOURS
+from services.transport.ports import free_port
 
 _MISSING = None if chromium_executable() is not None else (
     "chromium is not installed: the web viewer test needs a browser")
@@ -45,12 +45,6 @@ SAVE_JS = """(() => {
 })()"""
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
     """A short demo recording served by ``replay(..., web=True)``, the page open in Chromium.
@@ -58,7 +52,7 @@ def served(tmp_path_factory):
     out = tmp_path_factory.mktemp("web")
     config = load_config(overrides={"run.scenario": "demo", "run.max_ticks": TICKS})
     record_reference(config, out / "recording.rrd", recording_id=RECORDING_ID)
-    sinks = SinkConfig(web=True, web_port=_free_port(), web_grpc_port=_free_port())
+    sinks = SinkConfig(web=True, web_port=free_port(), web_grpc_port=free_port())
     server = replay(out / "recording.rrd", web=True, web_port=sinks.web_port,
                     grpc_port=sinks.web_grpc_port, wait=False)
     try:
@@ -173,7 +167,7 @@ def test_the_served_recording_costs_no_cpu_while_nobody_watches(tmp_path):
     rrd = tmp_path / "recording.rrd"
     config = load_config(overrides={"run.scenario": "demo", "run.max_ticks": 100})
     record_reference(config, rrd, recording_id=RECORDING_ID)
-    server = replay(rrd, web=True, web_port=_free_port(), grpc_port=_free_port(), wait=False)
+    server = replay(rrd, web=True, web_port=free_port(), grpc_port=free_port(), wait=False)
     try:
         before = _cpu_s(server.pid)
         with pytest.raises(subprocess.TimeoutExpired):  # it keeps serving the 3 s

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import uuid
 from pathlib import Path
+
+from services.transport.ports import free_port
 
 PEER_SCRIPT = Path(__file__).with_name("transport_peer.py")
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -18,15 +19,8 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 EVENT_TIMEOUT_S = 20.0
 
 
-def free_tcp_port() -> int:
-    """A TCP port of 127.0.0.1 that was free when asked (bind to port 0, read, release)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
-
-
 def loopback_endpoint() -> str:
-    return f"tcp/127.0.0.1:{free_tcp_port()}"
+    return f"tcp/127.0.0.1:{free_port()}"
 
 
 def unique_prefix() -> str:

@@ -38,8 +38,8 @@ from services.bench.result import entry, percentiles_us
 from services.config import load_config
 from services.nodes import build
 from services.nodes.samples import PoseSample
-from services.orchestrator import free_port
 from services.transport import Transport, ZenohConfig
+from services.transport.ports import free_port
 from services.wire import StreamPublisher, pose_msg
 from sim_hw.slave_site import SLAVE_HOME_Q
 from teleop_core.messages import SafetyState, decode

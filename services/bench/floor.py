@@ -27,18 +27,13 @@ import time
 import uuid
 
 from services.bench.result import entry
+from services.transport.ports import free_port
 
 __all__ = ["bench", "run"]
 
 ROLES = ("master-hw", "master", "slave", "slave-hw")
 _SIZES = {"joint_state": 232, "torque": 100, "pose": 252}
 _END = b"E"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class _Link:
@@ -149,7 +144,7 @@ def _worker(role: str, variant: str, prefix: str, ports: list[int], ticks: int,
 
 def run(variant: str, ticks: int) -> dict[str, float]:
     """``{role: cores, "total": cores}`` of one run of ``variant`` (``zenoh`` or ``unix``)."""
-    ports, prefix = [_free_port() for _ in ROLES], f"floor{uuid.uuid4().hex[:10]}"
+    ports, prefix = [free_port() for _ in ROLES], f"floor{uuid.uuid4().hex[:10]}"
     with tempfile.TemporaryDirectory(prefix="teleop-floor-") as tmp:
         procs = [subprocess.Popen(
             [sys.executable, "-m", "services.bench.floor", role, variant, prefix,

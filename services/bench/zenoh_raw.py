@@ -29,7 +29,6 @@ import importlib.metadata
 import json
 import os
 import resource
-import socket
 import subprocess
 import sys
 import threading
@@ -41,18 +40,12 @@ import zenoh
 from zenoh.handlers import Callback, RingChannel
 
 from services.bench.result import entry
+from services.transport.ports import free_port
 
 __all__ = ["RECEIVE_MODES", "bench", "main", "open_session", "run", "run_mode"]
 
 RECEIVE_MODES = ("indirect", "direct", "channel")
 _TIMEOUT_S = 5.0
-
-
-def free_tcp_port() -> int:
-    """A TCP port on 127.0.0.1 that was free a moment ago."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
 
 
 def open_session(listen: list[str], connect: list[str]) -> zenoh.Session:
@@ -175,7 +168,7 @@ def _measure_put_cost_us(pub, n: int) -> float:
 def run_mode(mode: str, n: int) -> dict[str, object]:
     """Spawn an echo peer and measure RTT with the given receive mode."""
     prefix = f"bench-{uuid.uuid4().hex[:12]}"
-    port = free_tcp_port()
+    port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     session = open_session([endpoint], [])
     peer = subprocess.Popen(

@@ -24,20 +24,13 @@ from services.security.defaults import default_policy
 from services.security.tls import router_config, secure_client_config
 from services.transport import Transport, ZenohConfig
 from services.transport.config import validate_endpoint
+from services.transport.ports import free_port
 
 MODES = ("tcp", "tls", "tls+acl")
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
-
-
 def _configs(mode: str, certs: Path, prefix: str) -> tuple[ZenohConfig, Any]:
-    port = _free_port()
+    port = free_port()
     if mode == "tcp":
         endpoint = validate_endpoint(f"tcp/127.0.0.1:{port}")
         router = ZenohConfig(mode="router", listen=[endpoint], prefix=prefix)
