@@ -38,10 +38,3 @@ def test_one_flipped_stamp_bit_does_not_cut_the_stream_for_good():
     receive(bytes(corrupted), f, counters)
     later = [receive(pose(t), f, counters) is not None for t in range(3, 100)]
     assert sum(later) >= 90, counters
-
-
-def test_lost_marker_of_the_channels_matches_the_controllers():
-    from services.faults import LOST
-    from services.procs.control import LOST_TICKS
-
-    assert LOST == LOST_TICKS

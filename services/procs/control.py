@@ -19,13 +19,14 @@ from __future__ import annotations
 import logging
 import time
 
+from services.faults.channel import LOST
 from services.nodes import build
 from services.nodes.pose_schedule import PoseSchedule
 from services.procs import required_services
 from services.procs.realtime import enter_realtime
 from services.procs.runtime import ServiceRuntime
 from services.procs.site_clock import RealtimeAge
-from services.procs.timing import LoopStats
+from services.procs.timing import RESEND_S, LoopStats
 from services.records import passivity_row
 from services.wire import pose_msg, sample_of, torque_msg
 from teleop_core.messages import JointState, JointStateFlags, PeerPose, SiteClock
@@ -65,7 +66,7 @@ class _PeerBuffer:
                 continue
             self.newest_tick = max(self.newest_tick, tick)
             self.lagging = False
-            if item[2] < LOST_TICKS:  # a lost message only tells that the peer moved on
+            if item[2] < LOST:  # a lost message (never visible) only tells that the peer moved on
                 self._pending.append(item)
 
     def at(self, tick: int):
@@ -84,11 +85,6 @@ class _PeerBuffer:
         """Something of tick ≥ ``tick`` arrived (delivered, delayed or lost)."""
         return self.newest_tick >= tick
 
-
-RESEND_S = 0.05  # see services.procs.hw.RESEND_S
-#: A channel delivers a lost message with this many extra ticks (never visible): in
-#: lockstep the receiver must still learn that the peer has moved past that tick.
-LOST_TICKS = 1 << 40
 
 
 class _Resender:

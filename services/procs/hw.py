@@ -31,7 +31,7 @@ from services.procs.estop import HardwareEStop
 from services.procs.realtime import enter_realtime
 from services.procs.runtime import ServiceRuntime
 from services.procs.site_clock import SiteClockSync, first_tick
-from services.procs.timing import LoopStats, Pacer
+from services.procs.timing import RESEND_S, LoopStats, Pacer
 from services.telemetry import phase_code
 from services.wire import joint_state_msg
 from teleop_core.messages import JointState, TorqueCommand, TorqueMode
@@ -75,12 +75,6 @@ def _command(msg: TorqueCommand | None, arm: _Arm, state, latched: bool = False)
     if not arm.master:
         arm.node.arm.release_brake()
     return msg.tau
-
-
-#: Lockstep: while waiting, a loop re-sends its last message this often (a fresh seq), so
-#: that a message lost on the way (congestion control DROP, a late subscriber at start-up)
-#: never stalls the run. Receivers pick messages by tick, so a re-sent one changes nothing.
-RESEND_S = 0.05
 
 
 def _lockstep_command(rt: ServiceRuntime, inbox, tick: int, controller: str, resend, estop):

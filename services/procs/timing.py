@@ -7,7 +7,12 @@ import time
 
 import numpy as np
 
-__all__ = ["LoopStats", "Pacer"]
+__all__ = ["RESEND_S", "LoopStats", "Pacer"]
+
+#: Lockstep: while waiting, a loop re-sends its last message this often (a fresh seq), so
+#: that a message lost on the way (congestion control DROP, a late subscriber at start-up)
+#: never stalls the run. Receivers pick messages by tick, so a re-sent one changes nothing.
+RESEND_S = 0.05
 
 #: Sleep until this long before a deadline, then spin. Zero (sleep only) by default: on the
 #: 2-core reference machine a 150 µs spin cost ~0.09 core per loop and made the p99 period
