@@ -38,7 +38,6 @@ def record_fields(dof_m: int, dof_s: int) -> dict[str, tuple[tuple[int, ...], ty
         "wrench_s": ((6,), f),
         "hand_wrench_m": ((6,), f),
         "target_m": ((3,), f),
-        "elbow_s": ((3,), f),
         "age_s": ((), np.int64),
         "age_m": ((), np.int64),
         "passivity_m": ((5,), f),

@@ -57,7 +57,6 @@ SERIES: dict[str, tuple[tuple[str, Colour], ...]] = {
     "/records/x_m": _xyz("x_m {} (m)"),
     "/records/x_s": _xyz("x_s {} (m)"),
     "/records/target_m": _xyz("target {} (m)"),
-    "/records/elbow_s": _xyz("elbow {} (m)"),
     "/records/eps_m": _quat("master"),
     "/records/eps_s": _quat("slave"),
     "/records/q_m": _joints("q{} master (rad)", 6),
