@@ -159,6 +159,12 @@ def _with_recording(cfg, record: Path | None, viewer: str | None, default_dir: b
     import time
     import uuid
 
+    from services.recorder.cells import other_cells_problem
+
+    problem = other_cells_problem(cfg)
+    if problem is not None:
+        typer.echo(f"error: invalid configuration:\n  {problem}", err=True)
+        raise typer.Exit(2)
     viewer = plain(viewer)
     if viewer not in (None, "spawn", "web"):
         typer.echo(f"error: --viewer: expected spawn or web, got {viewer!r}", err=True)

@@ -197,6 +197,29 @@ class RecorderConfig(BaseModel):
     #: ``system/telemetry/relay/all``, so that each loop sends every batch once
     #: (a second direct consumer cost the controllers 40-70 % more missed periods).
     telemetry: Literal["direct", "relay"] = "direct"
+    #: The cells one recorder records, each into a recording of its own (id
+    #: ``<recording_id>-<cell>``, file ``<rrd dir>/<cell>/<rrd name>``: services/recorder/
+    #: cells.py). Empty: the config's own ``cell`` alone, id and file as given. At most 16:
+    #: the recorder holds each cell's run in memory (~750 bytes a tick).
+    cells: list[str] = Field(default_factory=list, max_length=16)
+
+    @field_validator("cells")
+    @classmethod
+    def _cells(cls, value: list[str]) -> list[str]:
+        for i, cell in enumerate(value):
+            validate_chunks("cells", cell, single=True)
+            if len(cell) > 64:
+                raise ValueError(f"cells: {cell[:20]!r}... is longer than 64 characters")
+            if cell in value[:i]:
+                raise ValueError(f"cells: {cell!r} is listed twice")
+        return value
+
+    @model_validator(mode="after")
+    def _one_web_viewer(self) -> RecorderConfig:
+        if self.cells and self.sinks.web:
+            raise ValueError("cells: the web viewer sink (sinks.web) serves one cell's "
+                             "recording; record several cells with rrd_path or spawn")
+        return self
 
 
 class CellConfig(BaseModel):

@@ -118,6 +118,12 @@ def run_cell(
     ``on_start(hub)`` is told the endpoint the services join (``teleop status`` attaches
     there, as does ``CellRun.hub``).
     """
+    from services.config import ConfigError
+    from services.recorder.cells import other_cells_problem
+
+    problem = other_cells_problem(config)
+    if problem is not None:
+        raise ConfigError(f"invalid configuration:\n  {problem}")
     build.compile_kernels(config)  # once here, not in each service at start-up
     port = free_port()
     hub = f"tcp/127.0.0.1:{port}"
