@@ -7,7 +7,8 @@ them; if one did, its messages would be rejected as ``wrong_sender`` and counted
 
 ``run_cells(config, n)`` starts one router on a free loopback port, the four services of each
 cell as clients of it, and one collector session (in this process) that assembles each
-cell's records from its telemetry.
+cell's records from its telemetry. With ``recorder=True`` one recorder process records every
+cell (``recorder.cells``), each into its own recording (services/recorder/cells.py).
 """
 
 from __future__ import annotations
@@ -19,6 +20,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
+from services.config import with_updates
 from services.deploy.collect import SERVICES_OF_CELL, Collector
 from services.deploy.launch import (
     Proc,
@@ -50,6 +54,8 @@ class CellResult:
     exit_codes: dict[str, int]
     #: Fraction of the run's ticks each service reported (realtime controllers may skip).
     coverage: dict[str, float] = field(default_factory=dict)
+    #: Per-tick ``[period_ns, compute_ns]`` of each service, as the collector received them.
+    loop_ns: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -67,10 +73,13 @@ class CellsRun:
     finished: bool
     router_exit: int | None
     logs: dict[str, list[str]] = field(default_factory=dict)
+    #: The recorder's exit code (``recorder=True``), else None.
+    recorder_exit: int | None = None
 
     @property
     def ok(self) -> bool:
-        return self.finished and all(c.ok for c in self.cells.values())
+        return (self.finished and all(c.ok for c in self.cells.values())
+                and self.recorder_exit in (None, 0))
 
 
 def _start_router(config, workdir: Path, echo) -> tuple[Proc, str]:
@@ -90,11 +99,15 @@ def run_cells(
     echo: Callable[[str], None] | None = None,
     services: tuple[str, ...] = SERVICES_OF_CELL,
     monitor: Callable[[dict[str, Proc], dict[str, Collector]], None] | None = None,
+    recorder: bool = False,
 ) -> CellsRun:
     """Run ``n_cells`` copies of ``config``'s cell through one router; see the module doc.
 
     ``monitor(procs, collectors)`` (benchmarks) runs in a thread once every process is
     started; ``procs`` has the router under ``"router"`` and ``"<cell>/<service>"``.
+    ``recorder``: one recorder process, started first, with ``config``'s recorder section
+    and ``recorder.cells`` = every cell; when that section records (``rrd_path``), the loops
+    of every cell wait for the recorder's presence in their cell before tick 0.
     """
     configs = {name: for_cell(config, name) for name in cell_names(n_cells)}
     procs: dict[str, Proc] = {}
@@ -109,6 +122,9 @@ def run_cells(
             with Transport(probe) as transport:
                 for name, cfg in configs.items():
                     collectors[name].attach(transport, cfg)
+                if recorder:
+                    procs["recorder"] = _spawn_recorder(config, list(configs), endpoint,
+                                                        workdir, echo)
                 for name, cfg in configs.items():
                     path = write_config(workdir / f"{name}.json", client_of(cfg, endpoint))
                     for service in services:
@@ -126,8 +142,18 @@ def run_cells(
             router_exit = router.stop()
     cells = {
         name: CellResult(name, col.records(), col.finals, col.complete(),
-                         {s: codes[f"{name}/{s}"] for s in services}, col.coverage())
+                         {s: codes[f"{name}/{s}"] for s in services}, col.coverage(),
+                         col.loop_ns())
         for name, col in collectors.items()
     }
     logs = {p.name: p.lines for p in [router, *procs.values()]}
-    return CellsRun(cells, time.monotonic() - t0, finished, router_exit, logs)
+    return CellsRun(cells, time.monotonic() - t0, finished, router_exit, logs,
+                    codes.get("recorder"))
+
+
+def _spawn_recorder(config, cells: list[str], endpoint: str, workdir: Path, echo) -> Proc:
+    """The recorder of every cell: ``recorder.cells`` = ``cells``, a client of the router."""
+    recording = with_updates(config.recorder, cells=cells)
+    cfg = client_of(config.model_copy(update={"recorder": recording}), endpoint)
+    return spawn("recorder", service_argv("recorder", write_config(workdir / "recorder.json",
+                                                                    cfg)), echo=echo)

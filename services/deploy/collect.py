@@ -20,6 +20,8 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
 from services.nodes import build
 from services.records import Records
 from services.telemetry import RecordAssembler, decode_batch
@@ -99,6 +101,11 @@ class Collector:
         """Fraction of the run's ticks received from each service."""
         with self._cond:
             return {s: float(f.mean()) for s, f in self._assembler.filled.items()}
+
+    def loop_ns(self) -> dict[str, np.ndarray]:
+        """Each service's per-tick ``[period_ns, compute_ns]`` received so far (copies)."""
+        with self._cond:
+            return {s: ns.copy() for s, ns in self._assembler.loop_ns.items()}
 
     def filled(self, service: str, stop: int) -> bool:
         """Every tick below ``stop`` received from ``service``."""
