@@ -12,6 +12,8 @@
 #   TELEOP_CLOCK=realtime docker compose up        # wall-clock loops
 #   docker compose --profile recorder up           # + the recorder: ./recordings/teleop.rrd
 #   docker compose --profile impairment up         # + netem delay/loss on the router
+#   docker compose --profile two-cells up          # + cell1, and one recorder of both cells:
+#                                                  #   ./recordings/cell0|cell1/teleop.rrd
 #   TELEOP_RECORDING_ID=run-42 docker compose up   # one recording id for every service
 #   TELEOP_BASE_IMAGE=teleop-base:bookworm docker compose build   # no registry: .ci/base-image
 #
@@ -93,6 +95,58 @@ services:
     <<: *teleop
     profiles: [recorder]
     command: ["run", "recorder", "--config", "/deploy/recorder.toml"]
+    volumes:
+      - ./deploy:/deploy:ro
+      - ${TELEOP_RECORDINGS:-./recordings}:/recordings
+    networks: [operator_site]
+    depends_on: [router]
+
+  # Profile two-cells: a second cell, cell1, through the same routers (its keys and sender
+  # ids differ in the cell name only), and one recorder of both cells, each into a recording
+  # of its own: id <recording id>-<cell>, file /recordings/<cell>/teleop.rrd
+  # (docs/deployment.md, "Two cells and one recorder").
+  master-hw-cell1:
+    <<: *teleop
+    profiles: [two-cells]
+    command: ["run", "master-hw", "--config", "/deploy/operator.toml"]
+    environment: &cell1-env
+      <<: *teleop-env
+      TELEOP__CELL: cell1
+      TELEOP__TRANSPORT__CELL: cell1
+    networks: [operator_site]
+    depends_on: [operator-router]
+
+  master-cell1:
+    <<: *teleop
+    profiles: [two-cells]
+    command: ["run", "master", "--config", "/deploy/operator.toml"]
+    environment: *cell1-env
+    networks: [operator_site]
+    depends_on: [operator-router]
+
+  slave-cell1:
+    <<: *teleop
+    profiles: [two-cells]
+    command: ["run", "slave", "--config", "/deploy/remote.toml"]
+    environment: *cell1-env
+    networks: [remote_site]
+    depends_on: [remote-router]
+
+  slave-hw-cell1:
+    <<: *teleop
+    profiles: [two-cells]
+    command: ["run", "slave-hw", "--config", "/deploy/remote.toml"]
+    environment: *cell1-env
+    networks: [remote_site]
+    depends_on: [remote-router]
+
+  recorder-cells:
+    <<: *teleop
+    profiles: [two-cells]
+    command: ["run", "recorder", "--config", "/deploy/recorder.toml"]
+    environment:
+      <<: *teleop-env
+      TELEOP__RECORDER__CELLS: '["cell0", "cell1"]'
     volumes:
       - ./deploy:/deploy:ro
       - ${TELEOP_RECORDINGS:-./recordings}:/recordings

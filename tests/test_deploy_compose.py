@@ -32,9 +32,12 @@ from services.procs import EXTRA_SERVICES, SERVICES
 
 ROOT = Path(__file__).resolve().parents[1]
 COMPOSE = ROOT / "compose.yaml"
-#: ``teleop run NAME``: the four services, the recorder (optional in compose: profile
-#: "recorder") and the router (services.router.main).
+#: ``teleop run NAME``: the four services, the recorder (optional in compose: profiles
+#: "recorder" and "two-cells") and the router (services.router.main).
 RUN_NAMES = (*SERVICES, *EXTRA_SERVICES, "router")
+#: Profile "two-cells": the second cell's services, and the recorder of both cells.
+CELL1 = tuple(f"{name}-cell1" for name in SERVICES)
+RECORDERS = ("recorder", "recorder-cells")
 
 jsonschema = pytest.importorskip("jsonschema")
 pytest.importorskip("check_jsonschema")
@@ -140,9 +143,17 @@ def test_every_mounted_config_loads_and_points_at_a_reachable_router():
             assert nets & set(services[host]["networks"]), f"{name} cannot reach {host}"
         expected = "router" if name.endswith("router") else "client"
         assert cfg.transport.mode == expected, name
-        # Only the recorder records; the loops then do not wait for it before tick 0.
-        assert cfg.recorder.sinks.any == (name == "recorder"), name
-    assert len({(c.transport.prefix, c.transport.cell, c.cell) for c in configs.values()}) == 1
+        # Only the recorders record; the loops then do not wait for them before tick 0.
+        assert cfg.recorder.sinks.any == (name in RECORDERS), name
+    assert len({c.transport.prefix for c in configs.values()}) == 1
+    # Profile two-cells: cell1's services are named *-cell1, all others are of cell0.
+    for name, cfg in configs.items():
+        cell = "cell1" if name.endswith("-cell1") else "cell0"
+        assert (cfg.cell, cfg.transport.cell) == (cell, cell), name
+    assert configs["recorder"].recorder.cells == []
+    # The two-cell recorder records every cell of the file.
+    assert configs["recorder-cells"].recorder.cells == ["cell0", "cell1"] == sorted(
+        {c.cell for c in configs.values()})
 
 
 def test_sites_are_joined_only_by_the_central_router():
@@ -151,6 +162,8 @@ def test_sites_are_joined_only_by_the_central_router():
     assert nets["router"] == {"operator_site", "remote_site"}
     assert nets["master"] == nets["master-hw"] == nets["operator-router"] == {"operator_site"}
     assert nets["slave"] == nets["slave-hw"] == nets["remote-router"] == {"remote_site"}
+    assert nets["master-cell1"] == nets["master-hw-cell1"] == {"operator_site"}
+    assert nets["slave-cell1"] == nets["slave-hw-cell1"] == {"remote_site"}
     # Nothing of the stack reaches beyond the machine (tests/test_compose.py runs it).
     assert {n: d.get("internal") for n, d in load_compose()["networks"].items()} == {
         "operator_site": True, "remote_site": True}
@@ -159,7 +172,15 @@ def test_sites_are_joined_only_by_the_central_router():
 def test_optional_services_have_profiles_and_everyone_shares_one_recording_id():
     doc = load_compose()
     profiled = {n for n, s in doc["services"].items() if s.get("profiles")}
-    assert profiled == {"recorder", "impairment"}
+    assert profiled == {"recorder", "impairment", *CELL1, "recorder-cells"}
+    two_cells = {n for n, s in doc["services"].items() if "two-cells" in s.get("profiles", [])}
+    assert two_cells == {*CELL1, "recorder-cells"}
+    for name in CELL1:  # cell1's services: cell0's commands, networks and routers
+        twin = doc["services"][name.removesuffix("-cell1")]
+        assert [doc["services"][name][k] for k in ("command", "networks", "depends_on")] == [
+            twin[k] for k in ("command", "networks", "depends_on")], name
+    assert doc["services"]["recorder-cells"]["command"] == doc["services"]["recorder"][
+        "command"]
     services = teleop_services(doc)
     ids = {service_env(s).get("TELEOP__RECORDER__RECORDING_ID") for s in services.values()}
     assert len(ids) == 1 and None not in ids
