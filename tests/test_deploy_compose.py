@@ -6,7 +6,9 @@
   ``teleop`` invocation of this version (the typer app's own parser), for a known service;
 * every config file a command names is mounted from deploy/ and loads with ``load_config``
   under that service's environment; its endpoints name a compose service on a shared
-  network, the router listens where the others connect, all share one prefix and cell;
+  network, the router listens where the others connect, all share one prefix, and each
+  is of cell0 except profile two-cells' ``*-cell1`` services (cell1), whose recorder
+  ``recorder-cells`` records both cells;
 * the Dockerfile copies what the package needs; the impairment script runs where netem is.
 """
 
