@@ -24,6 +24,7 @@ FULL = {
     "slave_site.ft_sensor.lowpass_cutoff_hz": 100.0,
     "run.max_ticks": 1000, "run.cpu_affinity": {"master": [0]},
     "recorder.recording_id": "abc", "recorder.sinks.rrd_path": "x.rrd",
+    "recorder.cells": ["cell0", "cell1"],
     "impairments": [
         {"kind": "delay", "stream": "master/pose", "delay_ticks": 3, "start_tick": 1,
          "end_tick": 9},

@@ -138,6 +138,9 @@ def test_a_bad_recorder_cells_fails_at_start_naming_the_field(cells, message):
     done = subprocess.run([sys.executable, "-m", "services.run", "recorder"], env=env,
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and message in done.stderr, done.stderr
+
+
+def test_several_cells_refuse_the_web_viewer_sink():
     with pytest.raises(ConfigError, match=r"recorder\.cells: the web viewer sink"):
         config(**{"recorder.cells": ["cell0", "cell1"], "recorder.sinks.web": True})
 
