@@ -45,8 +45,10 @@ def main(config, name: str = "recorder") -> int:
     rt.install_signal_handlers()
     cells: list[CellRecorder] = []
     try:
-        for plan in plans:
+        for plan in plans:  # every cell subscribed and present before any recording opens
             cells.append(CellRecorder(rt, plan))
+        for cell in cells:
+            cell.open()
         if len(cells) > 1:
             log.info("recording %d cells: %s", len(cells),
                      ", ".join(f"{c.cell} as {c.plan.recording_id}" for c in cells))

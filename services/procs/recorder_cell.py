@@ -89,12 +89,11 @@ class LiveRows:
 
 
 class CellRecorder:
-    """The recording of one cell (see the module docstring); :meth:`poll` it, then
-    :meth:`close` (also when it closed itself: closing twice does nothing)."""
+    """The recording of one cell (see the module docstring). Made, it is subscribed and
+    present in its cell; :meth:`open` its recording, :meth:`poll` it, then :meth:`close`
+    it (also when it closed itself: closing twice does nothing)."""
 
     def __init__(self, rt, plan: CellRecording) -> None:
-        from dashboards.record import open_sink
-
         self.plan = plan
         self.cell = plan.cell
         config = plan.config
@@ -112,10 +111,18 @@ class CellRecorder:
             self._token = transport.session.liveliness().declare_token(
                 keys.presence_key(SIDE_OF[rt.name], rt.name).expr)
             self.presence, self._own_presence = PresenceWatcher(transport.session, keys), False
-        self.sink = self.live.sink = open_sink(config, plan.sinks, plan.recording_id)
+        self.sink = None
         self._seen: set[str] = set()
         self._close_at: float | None = None
         self.closed = False
+
+    def open(self) -> None:
+        """The cell's Rerun recording, with the blueprint, scene and configuration (batches
+        that arrive meanwhile wait in :class:`LiveRows`)."""
+        from dashboards.record import open_sink
+
+        self.sink = self.live.sink = open_sink(self.plan.config, self.plan.sinks,
+                                               self.plan.recording_id)
 
     def poll(self, now: float) -> None:
         """Log what is complete; close the recording :data:`FINAL_WAIT_S` after every
@@ -142,14 +149,18 @@ class CellRecorder:
             return
         self.closed = True
         try:
-            self.live.flush(final=True)
-            _finish(self.sink, self.live, self.plan.config)
+            if self.sink is not None:
+                self.live.flush(final=True)
+                _finish(self.sink, self.live, self.plan.config)
         finally:
-            self.sink.close()
+            if self.sink is not None:
+                self.sink.close()
             if self._token is not None:
                 self._token.undeclare()
             if not self._own_presence:
                 self.presence.close()
+        if self.sink is None:
+            return
         live = self.live
         log.info("%s: recorded %d of %d ticks (%d gaps, %d foreign batches) as recording %s%s",
                  self.cell, live.logged, live.n, self.sink.gaps, live.foreign,
@@ -157,7 +168,7 @@ class CellRecorder:
                  f" into {self.plan.sinks.rrd_path}" if self.plan.sinks.rrd_path else "")
 
     def stats(self) -> dict:
-        return {"recorded_ticks": self.live.logged, "gaps": self.sink.gaps,
+        return {"recorded_ticks": self.live.logged, "gaps": getattr(self.sink, "gaps", 0),
                 "bad_batches": self.live.bad, "foreign_batches": self.live.foreign}
 
 
