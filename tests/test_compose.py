@@ -7,7 +7,10 @@ them (docs/deployment.md, "Docker Compose").
   the recorder's volume, equal to the reference too, and ``teleop report`` reads it;
 * stopping the central router's container mid-run sends the slave to HOLD and the master to
   FADE, and both re-engage without a jump when it is started again — the checks of the
-  network-namespace test (tests/twosite_checks.py), the same containers throughout.
+  network-namespace test (tests/twosite_checks.py), the same containers throughout;
+* profile two-cells (a short run): cell0's and cell1's services and the recorder of both
+  exit 0, and each cell's recording lands on the host in its own folder with its own id,
+  equal to the reference (tests/compose_stack.py drives the file).
 
 Compose as a user runs it: ``docker compose`` (v2) where the plugin is there, else Debian's
 ``docker-compose`` (1.29, this machine), with the project's compose.yaml and deploy/ as they
@@ -32,6 +35,7 @@ import uuid
 
 import pytest
 from compose_stack import (
+    CELLS_RECORDER,
     ROOT,
     ROUTERS,
     SERVICES,
@@ -47,6 +51,7 @@ from typer.testing import CliRunner
 
 from dashboards.readback import load_recording
 from services.cli import app
+from services.local import run_reference
 
 
 def unavailable() -> str | None:
@@ -158,3 +163,33 @@ def test_stopping_the_central_router_container_sends_both_sides_safe_and_they_re
     # Stopped cleanly (SIGTERM), the same containers throughout (the router restarted).
     assert codes == dict.fromkeys([*ROUTERS, *SERVICES], 0), stack.logs()
     assert_outage(stack.collector, cfg, ticks)
+
+
+#: A short run for the two cells (CI's compose budget): the demo's free-space phase.
+TWO_CELL_TICKS = 1500
+
+
+def test_two_cells_and_one_recorder_of_both_through_the_containers(stack_factory):
+    """Profile two-cells: cell1's services beside cell0's through the same routers, and
+    recorder-cells writing each cell into its own file on the host, with its own id."""
+    stack = stack_factory(lockstep_environment(**{"run.max_ticks": TWO_CELL_TICKS}),
+                          two_cells=True)
+    try:
+        stack.start(collect=False)
+        finished = stack.wait_services(timeout=300)
+    finally:
+        codes = stack.close()
+    names = [*stack.services, CELLS_RECORDER]
+    assert finished == dict.fromkeys(names, 0), stack.logs()
+    assert codes == dict.fromkeys([*ROUTERS, *names], 0), stack.logs()
+    reference = run_reference(stack.config).records
+    assert sorted(p.name for p in stack.recordings.iterdir()) == ["cell0", "cell1"]
+    for cell in ("cell0", "cell1"):
+        recording = load_recording(stack.recordings / cell / "teleop.rrd")
+        assert recording.recording_id == f"{stack.recording_id}-{cell}"
+        assert recording.config().cell == cell
+        assert recording.records.equal(reference) == [], cell
+        assert recording.records.transitions == reference.transitions, cell
+    result = CliRunner().invoke(app, ["report", str(stack.recordings / "cell1")])
+    assert result.exit_code == 0 and "verdict:" in result.output, result.output
+    assert (stack.recordings / "cell1" / "report" / "report.html").is_file()
