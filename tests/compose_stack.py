@@ -17,7 +17,7 @@ from pathlib import Path
 from services.config import load_config
 from services.deploy.collect import Collector, CollectorProcess, telemetry_pattern
 from services.deploy.launch import Proc, spawn, write_config
-from services.deploy.topology import LOCKSTEP_OVERRIDES, client_of
+from services.deploy.topology import client_of
 
 ROOT = Path(__file__).resolve().parents[1]
 SERVICES = ("master-hw", "master", "slave", "slave-hw")
@@ -243,15 +243,4 @@ class ComposeStack:
             subprocess.run(["docker", "rm", "-f", name], capture_output=True)
         subprocess.run([*self.cmd, "down", "-v", "--remove-orphans", "-t", "5"],
                        capture_output=True, env=self.env, timeout=120)
-
-
-def lockstep_environment(**fields) -> dict[str, str]:
-    """``TELEOP__…`` variables: the tests' lockstep transport settings (every process and
-    router, as in tests/test_netns.py) and ``fields`` (``"run.max_ticks": 1500``)."""
-    env = {f"TELEOP__TRANSPORT__JSON5_OVERRIDES__{key}": json.dumps(value)
-           for key, value in LOCKSTEP_OVERRIDES.items()}
-    env.update({"TELEOP__" + key.upper().replace(".", "__"): str(value)
-                for key, value in fields.items()})
-    return env
-
 

@@ -27,6 +27,7 @@ CI (``CI`` set) that fails instead (tests/conftest.py, ``requires_system``).
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -43,7 +44,6 @@ from compose_stack import (
     clean_environment,
     compose_command,
     engine_answers,
-    lockstep_environment,
     run_checked,
 )
 from twosite_checks import assert_equals_reference, assert_outage, outage
@@ -51,6 +51,7 @@ from typer.testing import CliRunner
 
 from dashboards.readback import load_recording
 from services.cli import app
+from services.deploy.topology import LOCKSTEP_OVERRIDES
 from services.local import run_reference
 
 
@@ -110,6 +111,16 @@ def image(engine):
                  "--profile", "recorder", "build"], timeout=900, env=env)
     yield tag
     subprocess.run(["docker", "rmi", "--no-prune", tag], capture_output=True)
+
+
+def lockstep_environment(**fields) -> dict[str, str]:
+    """``TELEOP__…`` variables: the tests' lockstep transport settings (every process and
+    router, as in tests/test_netns.py) and ``fields`` (``"run.max_ticks": 1500``)."""
+    env = {f"TELEOP__TRANSPORT__JSON5_OVERRIDES__{key}": json.dumps(value)
+           for key, value in LOCKSTEP_OVERRIDES.items()}
+    env.update({"TELEOP__" + key.upper().replace(".", "__"): str(value)
+                for key, value in fields.items()})
+    return env
 
 
 @pytest.fixture
