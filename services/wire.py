@@ -13,6 +13,7 @@ import numpy as np
 
 from services.nodes.samples import PoseSample
 from teleop_core.control import PoseTwist
+from teleop_core.control.joint_impedance import JointImpedance
 from teleop_core.messages import (
     SCHEMA_VERSION,
     JointState,
@@ -73,9 +74,14 @@ def joint_state_msg(pub: StreamPublisher, state, clutch: bool = False,
     return construct(JointState, fields)
 
 
-def torque_msg(pub: StreamPublisher, tick: int, tau, mode=TorqueMode.TORQUE) -> TorqueCommand:
+def torque_msg(pub: StreamPublisher, tick: int, tau, mode=TorqueMode.TORQUE,
+               impedance: JointImpedance | None = None) -> TorqueCommand:
+    """With ``impedance`` the mode is IMPEDANCE: the hardware holds ``tau`` with it."""
     fields = pub.header(tick)
-    fields.update(tau=np.asarray(tau, dtype=float), mode=mode)
+    if impedance is not None:
+        mode = TorqueMode.IMPEDANCE
+    fields.update(tau=np.asarray(tau, dtype=float), mode=mode,
+                  impedance=None if impedance is None else impedance.as_vector())
     return construct(TorqueCommand, fields)
 
 

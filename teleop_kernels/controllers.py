@@ -72,7 +72,9 @@ class _Compiled:
         if flags[K.TORQUE_ACTIVE]:
             active.append("torque")
         pose = PoseTwist(own[:3], own[3:7], own[7:10], own[10:13])
-        return ControlTick(tau, tau_law, pose, err, out[a + 22:a + 28], tuple(active), None)
+        J_eps = out[2 * n + 45:].reshape(6, n) if coupled and self.sign < 0 else None
+        return ControlTick(tau, tau_law, pose, err, out[a + 22:a + 28], tuple(active), None,
+                           J_eps)
 
     def warm_up(self) -> None:
         """Compile the kernel (or load it from numba's cache: ~1 s, against ~15 s for a

@@ -31,7 +31,9 @@ HAS_ERROR, WRENCH_ACTIVE, VELOCITY_ACTIVE, TORQUE_ACTIVE = range(4)
 
 
 def out_size(n: int) -> int:
-    return sum(n if size == "n" else size for _, size in OUT_FIELDS)
+    """The output's length: the fields of :data:`OUT_FIELDS`, then J_ε (6 × n, row-major;
+    the slave's, when the coupling acted)."""
+    return sum(n if size == "n" else size for _, size in OUT_FIELDS) + 6 * n
 
 
 @njit(**JIT)
@@ -140,7 +142,7 @@ def master_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool
     function of Fig. 4: ``τ + p · clip(τ / t, −1, 1)``, then the limits). ``peer`` is the
     slave's pose ``[x, ε, v, ω]`` (13,) in the common frame."""
     n = q.shape[0]
-    out = np.zeros(2 * n + 45)
+    out = np.zeros(8 * n + 45)
     tau, tau_law, own, e, e_dot, W, d4, wrench, flags = _views(out, n)
     _frames, J = _own_state(q, qd, fixed, offsets, T_flange_tool, scale, R_map, unrotated,
                            p_offset, R_align, own)
@@ -168,7 +170,7 @@ def slave_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool,
     master pose (13,); ``elbow`` the elbow joint's index (−1: none, τ_red is the damping
     ``−k_damp q̇`` alone)."""
     n = q.shape[0]
-    out = np.zeros(2 * n + 45)
+    out = np.zeros(8 * n + 45)
     tau, tau_law, own, e, e_dot, W, d4, wrench, flags = _views(out, n)
     frames, J = _own_state(q, qd, fixed, offsets, T_flange_tool, scale, R_map, unrotated,
                            p_offset, R_align, own)
@@ -202,5 +204,10 @@ def slave_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool,
             flags[WRENCH_ACTIVE] = 1.0
         for i in range(n):
             tau_law[i] = tau_law[i] + tau_c[i]
+        J_eps = out[2 * n + 45:].reshape((6, n))  # diag(I, W) J, as the numpy slave's
+        for r in range(3):
+            for i in range(n):
+                J_eps[r, i] = J[r, i]
+                J_eps[r + 3, i] = W[r, 0] * J[3, i] + W[r, 1] * J[4, i] + W[r, 2] * J[5, i]
     _finish(tau_law, qd, v_max, damping, actuated, limit, tau, flags)
     return out

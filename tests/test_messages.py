@@ -83,9 +83,10 @@ def joint_states(draw) -> JointState:
 @st.composite
 def torque_commands(draw) -> TorqueCommand:
     dof = draw(st.integers(1, 16))
-    return TorqueCommand(
-        **draw(headers()), tau=draw(_vectors(dof, 1e4)), mode=draw(st.sampled_from(TorqueMode))
-    )
+    mode = draw(st.sampled_from(TorqueMode))
+    held = draw(_vectors(14 * dof, 100.0)) if mode == TorqueMode.IMPEDANCE else None
+    return TorqueCommand(**draw(headers()), tau=draw(_vectors(dof, 1e4)), mode=mode,
+                         impedance=held)
 
 
 @st.composite
@@ -175,7 +176,8 @@ def test_joint_state_round_trip(msg):
 @given(torque_commands())
 def test_torque_command_round_trip(msg):
     _check_round_trip(msg)
-    assert len(encode(msg)) == 72 + 8 * msg.dof + 4
+    floats = msg.dof * (15 if msg.mode == TorqueMode.IMPEDANCE else 1)  # + q_ref, qd_ref, 2 S
+    assert len(encode(msg)) == 72 + 8 * floats + 4
 
 
 @ROUND_TRIP
@@ -268,7 +270,7 @@ SAME_WAY = [
     (TorqueCommand, {"tau": [2e4]}, "out_of_range"),
     (TorqueCommand, {"tau": []}, "out_of_range"),
     (TorqueCommand, {"mode": 0}, "out_of_range"),
-    (TorqueCommand, {"mode": 4}, "out_of_range"),
+    (TorqueCommand, {"mode": 5}, "out_of_range"),
     (PeerPose, {"position_m": [_NAN, 0, 0]}, "non_finite"),
     (PeerPose, {"eps": [0, 0, 0, _INF]}, "non_finite"),
     (PeerPose, {"angular_velocity_rad_per_s": [0, _NAN, 0]}, "non_finite"),

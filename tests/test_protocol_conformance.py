@@ -28,7 +28,7 @@ ESTOP_TYPES = {"operator": 7, "master": 8, "slave": 8}  # §1: the estop stream,
 ESTOP_KEYS = {7: {"press", "latch", "reason"},  # §5
               8: {"latched", "latch", "at_rest", "speed_rad_per_s", "refused"}}
 SAFETY_STATES = range(0, 7)  # §6: INIT .. ESTOP
-TORQUE_MODES = (1, 2, 3)  # §6: TORQUE, DAMP, ESTOP (0 is not a mode)
+TORQUE_MODES = (1, 2, 3, 4)  # §6: TORQUE, DAMP, ESTOP, IMPEDANCE (0 is not a mode)
 JOINT_STATE_FLAG_BITS = 0b11111  # §6: WRENCH_VALID, AT_JOINT_LIMIT, FAULT, CLUTCH, ESTOP
 PEER_COMMAND_BITS = 0b111  # §6: ENGAGE_REQUEST, CLUTCH, ESTOP_REQUEST
 TYPE_TELEMETRY = 9  # §1, "Telemetry batches"
@@ -58,8 +58,14 @@ def decode_message(buf: bytes) -> dict:
             values = _floats(body, 72, 2 * dof + 6)
             msg.update(q=values[:dof], qd=values[dof:2 * dof], wrench=values[2 * dof:])
         else:
-            assert len(body) == 72 + 8 * dof and byte in TORQUE_MODES
+            held = byte == 4  # IMPEDANCE: q_ref, qd_ref and the two 6 × n factors follow
+            assert len(body) == 72 + 8 * dof * (15 if held else 1) and byte in TORQUE_MODES
             msg.update(tau=_floats(body, 72, dof))
+            if held:
+                msg.update(q_ref=_floats(body, 72 + 8 * dof, dof),
+                           qd_ref=_floats(body, 72 + 16 * dof, dof),
+                           stiffness=_floats(body, 72 + 24 * dof, 6 * dof),
+                           damping=_floats(body, 72 + 72 * dof, 6 * dof))
     elif type_id == 3:  # §4.3
         assert len(body) == 248
         echo_seq, echo_stamp, state, command, rest = struct.unpack_from("<QQBB6s", body, 64)

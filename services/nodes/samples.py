@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from teleop_core.control import ControlTick, PoseTwist
+from teleop_core.control.joint_impedance import JointImpedance
 from teleop_core.messages import SafetyState
 from teleop_core.safety.state_machine import SafetyDecision
 
@@ -40,3 +41,6 @@ class ControllerOutput:
     pose_out: PoseSample
     control: ControlTick
     decision: SafetyDecision
+    #: The law's linearisation for the hardware to hold the torque with (None: a plain
+    #: torque; teleop_core.control.joint_impedance).
+    impedance: JointImpedance | None = None

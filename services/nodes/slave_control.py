@@ -8,6 +8,7 @@ import numpy as np
 
 from services.nodes.samples import ControllerOutput, PoseSample
 from teleop_core.control import SlaveController
+from teleop_core.control.joint_impedance import task_impedance
 from teleop_core.messages import SafetyState
 from teleop_core.safety.equilibrium import equilibrium_error
 from teleop_core.safety.state_machine import SafetyMachine
@@ -74,7 +75,18 @@ class SlaveControlNode:
         out = PoseSample(
             tick, ctl.own, np.asarray(wrench, dtype=float), decision.state, echo, energy
         )
-        return ControllerOutput(tick, ctl.tau, out, ctl, decision)
+        return ControllerOutput(tick, ctl.tau, out, ctl, decision, self._impedance(ctl, q, qd, g))
+
+    def _impedance(self, ctl, q, qd, gain_scale: float):
+        """The coupling's linearisation about this tick's state, for the hardware to hold the
+        torque against its own fresh state (teleop_core.control.joint_impedance); None where
+        the law is not that smooth stiffness: no coupling, a limit active, the passivity
+        layer or virtual walls on."""
+        c = self.controller
+        if (ctl.J_eps is None or ctl.limits_active or ctl.passivity is not None
+                or c.zones is not None):
+            return None
+        return task_impedance(ctl.J_eps, c.kp, c.kv, gain_scale, q, qd)
 
     def _capture_hold(self, q: np.ndarray) -> None:
         """Hold here, with a joint impedance scaled by the inertia (see SafetyConfig)."""

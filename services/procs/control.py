@@ -217,8 +217,8 @@ def main(config, name: str) -> int:
                                 bool(js.flags & JointStateFlags.CLUTCH))
             else:
                 out = node.step(tick, js.q, js.qd, js.wrench, sample)
-            def make_torque(tick=tick, tau=out.tau):
-                return torque_msg(torque_pub, tick, tau)
+            def make_torque(tick=tick, tau=out.tau, impedance=out.impedance):
+                return torque_msg(torque_pub, tick, tau, impedance=impedance)
 
             def make_pose(sample=out.pose_out, used=used):
                 return pose_msg(pose_pub, sample, used)

@@ -34,6 +34,7 @@ from services.procs.site_clock import SiteClockSync, first_tick
 from services.procs.timing import RESEND_S, LoopStats, Pacer
 from services.telemetry import phase_code
 from services.wire import joint_state_msg
+from teleop_core.control.joint_impedance import JointImpedance
 from teleop_core.messages import JointState, TorqueCommand, TorqueMode
 
 __all__ = ["main"]
@@ -70,11 +71,20 @@ class _Arm:
 
 
 def _command(msg: TorqueCommand | None, arm: _Arm, state, latched: bool = False) -> np.ndarray:
-    if latched or msg is None or msg.mode != TorqueMode.TORQUE:
+    """The torque to apply now: the safe command unless a (fresh) TORQUE or IMPEDANCE
+    command is there; an IMPEDANCE command's torque is held with the law's linearisation
+    against this tick's state (exactly its torque when the state is the one it answers)."""
+    if latched or msg is None or msg.mode not in _APPLIED:
         return arm.safe(state)
     if not arm.master:
         arm.node.arm.release_brake()
+    if msg.mode == TorqueMode.IMPEDANCE:
+        held = JointImpedance.from_vector(msg.impedance, msg.dof)
+        return held.torque(msg.tau, state.q, state.qd)
     return msg.tau
+
+
+_APPLIED = (TorqueMode.TORQUE, TorqueMode.IMPEDANCE)
 
 
 def _lockstep_command(rt: ServiceRuntime, inbox, tick: int, controller: str, resend, estop):

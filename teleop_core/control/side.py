@@ -47,6 +47,9 @@ class ControlTick:
     wrench: np.ndarray
     limits_active: tuple[str, ...]
     passivity: PassivityStep | None = None
+    #: The coupling error's Jacobian J_ε = diag(I, G) J (6, n) at this tick's q, when the
+    #: coupling acted (the slave's: :mod:`teleop_core.control.joint_impedance`).
+    J_eps: np.ndarray | None = None
 
 
 class SideController:
@@ -127,7 +130,8 @@ class SideController:
         if self.passivity is not None:
             self.passivity.idle()
 
-    def _finish(self, tau_law, qd, own, err, wrench, active: list[str]) -> ControlTick:
+    def _finish(self, tau_law, qd, own, err, wrench, active: list[str],
+                J_eps: np.ndarray | None = None) -> ControlTick:
         tau, v_active = self._velocity_limit.apply(tau_law, qd)
         if v_active:
             active.append("velocity")
@@ -135,4 +139,4 @@ class SideController:
         if t_active:
             active.append("torque")
         pc = None if self.passivity is None else self.passivity.last
-        return ControlTick(tau, tau_law, own, err, wrench, tuple(active), pc)
+        return ControlTick(tau, tau_law, own, err, wrench, tuple(active), pc, J_eps)

@@ -87,4 +87,6 @@ class SlaveController(SideController):
             return self._finish(tau, qd, own, err, np.zeros(6), [])
         err = self.coupling(own, peer)
         tau_c, wrench, w_active = self._law(own, J, err, gain_scale, qd, peer_energy_j)
-        return self._finish(tau + tau_c, qd, own, err, wrench, ["wrench"] if w_active else [])
+        J_eps = np.concatenate((J[:3], err.G_s @ J[3:]))  # the error's Jacobian (eq. 36b)
+        return self._finish(tau + tau_c, qd, own, err, wrench, ["wrench"] if w_active else [],
+                            J_eps)

@@ -28,6 +28,7 @@ from teleop_core.messages.layout import (
 from teleop_core.messages.limits import SanityLimits
 from teleop_core.messages.safety_state import SafetyState
 from teleop_core.messages.schemas import (
+    IMPEDANCE_FLOATS_PER_JOINT,
     JOINT_STATE_FLAG_BITS,
     PEER_COMMAND_BITS,
     PEER_POSE_SEGMENTS,
@@ -114,19 +115,27 @@ def encode_torque_command(msg: TorqueCommand) -> bytes:
     if not 0 <= dof <= 255:
         raise ValueError(f"tau: cannot encode {dof} joints")
     body = TORQUE_BODY.pack(dof, int(msg.mode), _RESERVED6)
-    return b"".join((pack_header(msg, TYPE_TORQUE_COMMAND), body, tau.tobytes()))
+    parts = [pack_header(msg, TYPE_TORQUE_COMMAND), body, tau.tobytes()]
+    if msg.impedance is not None:
+        parts.append(_vector("impedance", msg.impedance, IMPEDANCE_FLOATS_PER_JOINT * dof)
+                     .tobytes())
+    return b"".join(parts)
 
 
 def decode_torque_command(buf: bytes, header: dict, limits: SanityLimits) -> TorqueCommand:
     dof, mode = _body_prefix(buf, TORQUE_BODY, "TorqueCommand")
     check_dof("tau", dof)
-    block = _floats(buf, JOINT_FLOATS_OFFSET, dof)
+    held = mode == TorqueMode.IMPEDANCE
+    count = dof * (1 + IMPEDANCE_FLOATS_PER_JOINT) if held else dof
+    block = _floats(buf, JOINT_FLOATS_OFFSET, count)
     mode_value = _MODES.get(mode)
     if mode_value is None:
         raise MessageValueError("out_of_range", f"mode: undefined value {mode}")
-    check_block(block, limits.torque_command_bounds(dof), torque_command_segments(dof))
-    header["tau"] = block
+    check_block(block, limits.torque_command_bounds(dof, held),
+                torque_command_segments(dof, held))
+    header["tau"] = block[:dof]
     header["mode"] = mode_value
+    header["impedance"] = block[dof:] if held else None
     return construct(TorqueCommand, header)
 
 

@@ -30,6 +30,9 @@ class SanityLimits(BaseModel):
     linear_velocity_m_per_s: float = Field(100.0, gt=0)
     angular_velocity_rad_per_s: float = Field(1.0e3, gt=0)
     energy_j: float = Field(1.0e9, gt=0)
+    #: An entry of a TorqueCommand's stiffness or damping factor (K_q = Sᵀ S: 1e4 allows
+    #: joint stiffnesses up to ~1e8 N·m/rad).
+    impedance_factor: float = Field(1.0e4, gt=0)
     #: Accepted | ‖ε‖ − 1 | of a quaternion (receivers normalise before use).
     unit_quaternion_tolerance: float = Field(UNIT_TOLERANCE, gt=0, lt=0.5)
 
@@ -48,13 +51,18 @@ class SanityLimits(BaseModel):
             cache[key] = bounds
         return bounds
 
-    def torque_command_bounds(self, dof: int) -> np.ndarray:
-        """Bounds of the float block ``tau (dof)``."""
+    def torque_command_bounds(self, dof: int, impedance: bool = False) -> np.ndarray:
+        """Bounds of the float block ``tau (dof)``, with ``impedance`` followed by
+        ``[q_ref (dof), qd_ref (dof), stiffness factor (6 dof), damping factor (6 dof)]``."""
         cache = _cache_of(self)
-        key = ("torque_command", dof)
+        key = ("torque_command", dof, impedance)
         bounds = cache.get(key)
         if bounds is None:
-            bounds = self._freeze([self.joint_torque_n_m] * dof)
+            values = [self.joint_torque_n_m] * dof
+            if impedance:
+                values += ([self.joint_position_rad] * dof + [self.joint_velocity_rad_per_s] * dof
+                           + [self.impedance_factor] * (12 * dof))
+            bounds = self._freeze(values)
             cache[key] = bounds
         return bounds
 

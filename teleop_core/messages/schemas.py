@@ -58,9 +58,18 @@ def joint_state_segments(dof: int) -> Segments:
 
 
 @cache
-def torque_command_segments(dof: int) -> Segments:
-    """Float block of a TorqueCommand with ``dof`` joints."""
-    return (("tau", 0, dof),)
+def torque_command_segments(dof: int, impedance: bool = False) -> Segments:
+    """Float block of a TorqueCommand with ``dof`` joints (and its impedance block)."""
+    if not impedance:
+        return (("tau", 0, dof),)
+    n = dof
+    return (("tau", 0, n), ("impedance.q_ref", n, 2 * n), ("impedance.qd_ref", 2 * n, 3 * n),
+            ("impedance.stiffness_factor", 3 * n, 9 * n),
+            ("impedance.damping_factor", 9 * n, 15 * n))
+
+
+#: Length of a TorqueCommand's impedance block per joint: q_ref, qd_ref, two 6 × n factors.
+IMPEDANCE_FLOATS_PER_JOINT = 14
 
 
 def _limits(info: ValidationInfo) -> SanityLimits:
@@ -109,16 +118,30 @@ class TorqueCommand(MessageBase):
 
     TYPE_ID: ClassVar[int] = 2
 
-    #: Joint torques (N·m), one per joint, 1..16 joints; ignored unless mode is TORQUE.
+    #: Joint torques (N·m), one per joint, 1..16 joints; ignored unless mode is TORQUE or
+    #: IMPEDANCE.
     tau: FloatVector
     mode: TorqueMode
+    #: IMPEDANCE only (else None): ``[q_ref (n), qd_ref (n), S_K (6 × n, row-major), S_D
+    #: (6 × n)]``, the law's linearisation K_q = S_Kᵀ S_K, D_q = S_Dᵀ S_D about (q_ref, qd_ref)
+    #: (teleop_core.control.joint_impedance).
+    impedance: FloatVector | None = None
 
     @model_validator(mode="after")
     def _values(self, info: ValidationInfo) -> TorqueCommand:
         dof = self.tau.shape[0]
         check_dof("tau", dof)
-        bounds = _limits(info).torque_command_bounds(dof)
-        check_block(self.tau, bounds, torque_command_segments(dof))
+        held = self.mode == TorqueMode.IMPEDANCE
+        if held != (self.impedance is not None):
+            raise ValueError("impedance: given exactly when mode is IMPEDANCE")
+        block = self.tau
+        if held:
+            if self.impedance.shape != (IMPEDANCE_FLOATS_PER_JOINT * dof,):
+                raise ValueError(f"impedance: expected {IMPEDANCE_FLOATS_PER_JOINT * dof} "
+                                 f"values for {dof} joints, got {self.impedance.shape[0]}")
+            block = np.concatenate((self.tau, self.impedance))
+        bounds = _limits(info).torque_command_bounds(dof, held)
+        check_block(block, bounds, torque_command_segments(dof, held))
         return self
 
     @property

@@ -21,11 +21,15 @@ class TorqueMode(enum.IntEnum):
       used by HOLD and FADE when the controller cannot compute a torque).
     - ``ESTOP``: ignore ``tau``; zero torque plus joint damping, latched by the hardware
       until it is restarted or explicitly reset.
+    - ``IMPEDANCE``: apply ``tau`` held with the law's linearisation (``impedance``):
+      ``tau − K_q (q − q_ref) − D_q (q̇ − q̇_ref)`` against the hardware's own state
+      (teleop_core.control.joint_impedance).
     """
 
     TORQUE = 1
     DAMP = 2
     ESTOP = 3
+    IMPEDANCE = 4
 
 
 class JointStateFlags(enum.IntFlag):
