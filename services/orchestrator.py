@@ -28,7 +28,7 @@ from services.telemetry import RELAY_STREAM, RecordAssembler, decode_batch
 from services.transport import Transport, ZenohConfig
 from services.transport.ports import free_port
 
-__all__ = ["CellRun", "free_port", "run_cell"]
+__all__ = ["CellRun", "run_cell"]
 
 
 @dataclass

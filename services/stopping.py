@@ -172,4 +172,5 @@ def install(stop: threading.Event, *, name: str = "process", grace_s: float | No
         if _handle is None:
             _handle = StopHandle()
         _handle._install(stop, name, grace, signals)
+    log.info("%s: stop signals handled from here on", name)  # what a supervisor can wait on
     return _handle

@@ -31,7 +31,7 @@ import json
 import os
 import shutil
 import subprocess
-import time
+import threading
 import uuid
 
 import pytest
@@ -80,15 +80,24 @@ def engine(tmp_path_factory):
         yield
         return
     log = tmp_path_factory.mktemp("dockerd") / "dockerd.log"
-    with open(log, "w") as out:
-        proc = subprocess.Popen(["dockerd", "--exec-opt", "native.cgroupdriver=cgroupfs"],
-                                stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
-    deadline = time.monotonic() + 60
-    while not engine_answers():
-        if proc.poll() is not None or time.monotonic() > deadline:
-            proc.kill()
-            pytest.fail(f"dockerd did not start:\n{log.read_text()[-3000:]}", pytrace=False)
-        time.sleep(0.2)
+    proc = subprocess.Popen(["dockerd", "--exec-opt", "native.cgroupdriver=cgroupfs"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    listening = threading.Event()
+
+    def copy_log() -> None:  # dockerd's output to the log; its API line is the event
+        with open(log, "w") as out:
+            for line in proc.stdout:
+                out.write(line)
+                out.flush()
+                if "API listen on" in line:
+                    listening.set()
+        listening.set()  # it exited
+
+    threading.Thread(target=copy_log, daemon=True).start()
+    if not listening.wait(60) or proc.poll() is not None or not engine_answers():
+        proc.kill()
+        pytest.fail(f"dockerd did not start:\n{log.read_text()[-3000:]}", pytrace=False)
     yield
     proc.terminate()
     try:

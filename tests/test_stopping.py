@@ -130,7 +130,8 @@ def test_every_service_waiting_for_its_peers_stops_within_the_bound(tmp_path, si
 
             assert presence.wait_for([f"{SIDE_OF[n]}/{n}" for n in names], 90), {
                 n: p.tail() for n, p in procs.items()}
-            time.sleep(0.5)  # the handlers are installed right after the presence token
+            for p in procs.values():  # the handlers come right after the presence token
+                assert p.wait_line("stop signals handled", 30), p.tail()
             took = {}
             for n, p in procs.items():
                 t0 = time.monotonic()

@@ -34,9 +34,9 @@ from services.deploy.launch import (
     write_config,
 )
 from services.deploy.topology import client_of, for_cell, router_of
-from services.orchestrator import free_port
 from services.records import Records
 from services.transport import Transport, ZenohConfig
+from services.transport.ports import free_port
 
 __all__ = ["CellResult", "CellsRun", "cell_names", "run_cells"]
 
