@@ -44,6 +44,8 @@ class CellRun:
     progress: dict[str, int] = field(default_factory=dict)
     #: Rows received from each service's telemetry (ticks it reported).
     rows: dict[str, int] = field(default_factory=dict)
+    #: Each service's newest ``live`` counters (rejections, resyncs; updated while running).
+    live: dict[str, dict] = field(default_factory=dict)
     #: Start (or restart) a service of this run: ``spawn("master")`` (for tests, faults).
     spawn: Callable[[str], subprocess.Popen] | None = None
     #: Notified at every telemetry batch (while running); guards ``progress``.
@@ -57,6 +59,13 @@ class CellRun:
         with self.arrived:
             return self.arrived.wait_for(lambda: self.progress.get(service, -1) >= tick,
                                          timeout)
+
+    def wait_live(self, service: str, counter: str, at_least: float, timeout: float) -> bool:
+        """Block until ``service``'s live ``counter`` (e.g. ``"rejected"``) reached
+        ``at_least`` (woken at every batch); False after ``timeout`` s."""
+        with self.arrived:
+            return self.arrived.wait_for(
+                lambda: self.live.get(service, {}).get(counter, 0) >= at_least, timeout)
 
     @property
     def ok(self) -> bool:
@@ -128,6 +137,7 @@ def run_cell(
     lock = threading.Condition()  # notified at every batch (CellRun.wait_progress)
     rejected = [0]
     progress: dict[str, int] = {}
+    live: dict[str, dict] = {}
 
     relay: list = []  # the recorder's copy of the telemetry (when one runs)
 
@@ -143,6 +153,8 @@ def run_cell(
             assembler.add(batch)
             progress[batch.service] = max(progress.get(batch.service, -1),
                                           batch.start_tick + batch.n - 1)
+            if batch.live is not None:
+                live[batch.service] = batch.live
             lock.notify_all()
         if on_progress is not None and batch.service == "slave":
             on_progress(min(batch.start_tick + batch.n, n), n)
@@ -164,7 +176,7 @@ def run_cell(
             for name in services:
                 procs[name] = _spawn(name, path, logs, echo)
             run = CellRun(assembler.records, assembler.finals, {}, False, 0.0, logs,
-                          progress=progress, arrived=lock, hub=hub)
+                          progress=progress, live=live, arrived=lock, hub=hub)
             if on_start is not None:
                 on_start(hub)
 
@@ -190,7 +202,7 @@ def run_cell(
         complete = _rows_all_arrived(rows, assembler.finals)
     return CellRun(records, dict(assembler.finals), {k: p.returncode for k, p in procs.items()},
                    complete, time.monotonic() - t0, logs, rejected[0], progress, rows=rows,
-                   hub=hub)
+                   live=live, hub=hub)
 
 
 def _rows_all_arrived(rows: dict[str, int], finals: dict[str, dict]) -> bool:

@@ -152,9 +152,10 @@ def test_forged_and_malformed_button_messages_are_counted_and_latch_nothing():
     ``operator/estop`` of a running lockstep cell: each is dropped (the first two counted
     by both hardware services), and nothing is latched."""
     prefix = unique_prefix()
-    config = load_config(overrides={"transport.prefix": prefix, "run.max_ticks": 3000},
+    config = load_config(overrides={"transport.prefix": prefix, "run.max_ticks": 6000},
                          environ={})
     sent: list = []
+    counted: dict[str, bool] = {}
 
     def control(procs, run):
         if not run.wait_progress("slave-hw", 500, 120):
@@ -162,16 +163,19 @@ def test_forged_and_malformed_button_messages_are_counted_and_latch_nothing():
         with Transport(ZenohConfig(prefix=prefix, connect=[run.hub], listen=[])) as t:
             raw = t.publisher(t.key("operator", "estop"))
             pub = StreamPublisher(raw, f"{config.cell}/estop")
-            raw.wait_matched(10)
+            if not raw.wait_matched(10):
+                return
             bad = EStop.model_construct(**pub.header(0), press=True, latch="zz", reason="")
             for payload in (b"\x00garbage", encode(bad),
                             encode(EStop(**pub.header(0), press=False, latch="c" * 16))):
                 raw.put(payload)
-                sent.append(payload)
-            time.sleep(1.0)
+                sent.append((payload, run.progress.get("slave-hw", -1)))
+            for hw in ("master-hw", "slave-hw"):  # both counted while the cell still runs
+                counted[hw] = run.wait_live(hw, "rejected", 2, 60)
 
     run = run_cell(config, control=control)
-    assert run.ok and len(sent) == 3
+    assert run.ok and len(sent) == 3, (sent, run.progress)
+    assert counted == {"master-hw": True, "slave-hw": True}, (counted, sent, run.live)
     for hw in ("master-hw", "slave-hw"):
         assert run.finals[hw]["estop"] == {"latched_ticks": [], "refused_clears": 0}
         assert sum(run.finals[hw]["rejected"].values()) == 2, run.finals[hw]["rejected"]
