@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from teleop_core.control.laws import master_torque
 from teleop_core.control.pose import PoseTwist
 from teleop_core.control.side import ControlTick, SideController
+from teleop_core.control.steps import force_feedback
 from teleop_core.control.virtual_walls import wall_force
 
 __all__ = ["MasterController"]
@@ -45,14 +47,12 @@ class MasterController(SideController):
         err = self.coupling(own, peer)
         feedback = None
         if self.force_feedback_gain > 0.0 and peer_wrench is not None:
-            feedback = np.zeros(6)
-            feedback[:3] = self.force_feedback_gain * np.asarray(peer_wrench[:3], dtype=float)
-        tau, wrench, w_active = self._law(
-            own, J, err, gain_scale, qd, peer_energy_j, feedback
-        )
+            feedback = force_feedback(self.force_feedback_gain, peer_wrench)
+        w, G, w_active = self.shaped_wrench(own, err, gain_scale, peer_energy_j, feedback)
+        tau = master_torque(J, G, w)  # eq. (36a), τ_m,grav ≡ 0
         if self.zones is not None:  # the virtual walls the operator feels
             f_wall = wall_force(self.zones, own.position_m, own.linear_m_per_s)
             tau = tau + gain_scale * (J[:3].T @ f_wall)
         if self.preload is not None:
             tau = self.preload.apply_unchecked(tau)
-        return self._finish(tau, qd, own, err, wrench, ["wrench"] if w_active else [])
+        return self._finish(tau, qd, own, err, w, ["wrench"] if w_active else [])

@@ -5,7 +5,11 @@ the gains of this side, the limits); :class:`MasterController` and :class:`Slave
 differ only in the law and in what follows it (the master's preload function, the slave's
 redundancy and gravity torques). A tick computes FK and the Jacobian once
 (:meth:`ChainModel.compute`), maps them into the common frame, forms ``e`` and ``ė`` against
-the peer's latest pose, and applies the limits of :mod:`teleop_core.safety.limits`.
+the peer's latest pose (eqs. 15, 45), computes ``w = K_p e + K_v ė`` and passes it through
+the steps of :mod:`teleop_core.control.steps` (:meth:`SideController.shaped_wrench`), applies
+the side's law (:func:`~teleop_core.control.laws.master_torque`, eq. 36a, or
+:func:`~teleop_core.control.laws.slave_torque`, eq. 36b), and ends with the joint-space limits
+of :mod:`teleop_core.safety.limits` (:meth:`SideController._finish`).
 """
 
 from __future__ import annotations
@@ -15,9 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat
 
+from teleop_core._types import FloatArray
 from teleop_core.control.gains import CartesianGains
+from teleop_core.control.laws import cartesian_wrench
 from teleop_core.control.passivity import PassivityLayer, PassivityStep
 from teleop_core.control.pose import CouplingError, PoseTwist, coupling_error
+from teleop_core.control.steps import add_force_feedback, passivity_step, scale_wrench
 from teleop_core.kinematics.chain import ChainData, ChainModel
 from teleop_core.mapping import WorkspaceMapping
 from teleop_core.safety.limits import TorqueLimit, VelocityLimit, WrenchLimit
@@ -103,27 +110,27 @@ class SideController:
         master, slave = (own, peer) if self.sign > 0 else (peer, own)
         return self.orientation(master, slave)
 
-    def _law(self, own, J, err: CouplingError, gain_scale: float, qd, peer_energy_j: float,
-             extra_force=None):
-        """Eq. (36a/b): ``τ = ±J_εᵀ (K_p e + K_v ė)`` with ``J_ε = diag(I, G) J``; the
-        wrench limit, ``extra_force`` (generalized, added to ``f = ±wrench``: the master's
-        force feedback), then the passivity controller if enabled."""
-        wrench = self.kp * err.e + self.kv * err.e_dot
-        if gain_scale != 1.0:
-            wrench = gain_scale * wrench
-        if extra_force is not None:
-            wrench = wrench + self.sign * gain_scale * extra_force
-        wrench, w_active = self._wrench_limit.apply(wrench)
+    def shaped_wrench(self, own: PoseTwist, err: CouplingError, gain_scale: float,
+                      peer_energy_j: float, feedback: FloatArray | None = None,
+                      ) -> tuple[FloatArray, FloatArray, bool]:
+        """The law's generalized force ``w = K_p e + K_v ė`` (eqs. 36a/b,
+        :func:`~teleop_core.control.laws.cartesian_wrench`) through the later steps of
+        :mod:`teleop_core.control.steps`, in order: the gain ramp, the force feedback
+        (``feedback``, the master's), the wrench limit, the passivity controller if enabled.
+
+        Returns ``(w, G, wrench_limit_active)``: ``G`` is this side's rate matrix of the
+        orientation error, for ``J_ε = diag(I, G) J`` in :func:`~teleop_core.control.laws.
+        master_torque` / :func:`~teleop_core.control.laws.slave_torque`.
+        """
+        w = cartesian_wrench(self.kp, self.kv, err.e, err.e_dot)
+        w = scale_wrench(w, gain_scale)
+        if feedback is not None:
+            w = add_force_feedback(w, feedback, self.sign, gain_scale)
+        w, w_active = self._wrench_limit.apply(w)
         G = err.G_m if self.sign > 0 else err.G_s
-        if self.passivity is not None:  # ν = J_ε q̇ = [v; G ω]
-            nu = np.concatenate((own.linear_m_per_s, G @ own.angular_rad_per_s))
-            self.passivity.observe_peer(peer_energy_j)
-            wrench = self.sign * self.passivity.apply(self.sign * wrench, nu)
-        # J_εᵀ w = J_fᵀ [w_v; Gᵀ w_o] (J_ε = diag(I, G) J_f is never formed)
-        tau = J.T @ np.concatenate((wrench[:3], G.T @ wrench[3:]))
-        if self.sign < 0.0:
-            tau = -tau
-        return tau, wrench, w_active
+        if self.passivity is not None:
+            w = passivity_step(self.passivity, w, self.sign, own, G, peer_energy_j)
+        return w, G, w_active
 
     def _passivity_idle(self) -> None:
         """No coupling this tick: the port carries no power (the observer still reports)."""

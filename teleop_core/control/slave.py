@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from teleop_core.control.gains import CouplingGains
-from teleop_core.control.laws import redundancy_torque
+from teleop_core.control.laws import redundancy_torque, slave_torque
 from teleop_core.control.pose import PoseTwist, coupling_error
 from teleop_core.control.side import ControlTick, LimitsConfig, SideController
 from teleop_core.control.virtual_walls import constrained_target, wall_force
@@ -86,7 +86,8 @@ class SlaveController(SideController):
             err = None if peer is None else self.coupling(own, peer)
             return self._finish(tau, qd, own, err, np.zeros(6), [])
         err = self.coupling(own, peer)
-        tau_c, wrench, w_active = self._law(own, J, err, gain_scale, qd, peer_energy_j)
-        J_eps = np.concatenate((J[:3], err.G_s @ J[3:]))  # the error's Jacobian (eq. 36b)
-        return self._finish(tau + tau_c, qd, own, err, wrench, ["wrench"] if w_active else [],
+        w, G, w_active = self.shaped_wrench(own, err, gain_scale, peer_energy_j)
+        tau = slave_torque(J, G, w, tau)  # eq. (36b): τ_red + τ_grav (+ τ_extra) − J_sᵀ w
+        J_eps = np.concatenate((J[:3], G @ J[3:]))  # the error's Jacobian (eq. 36b)
+        return self._finish(tau, qd, own, err, w, ["wrench"] if w_active else [],
                             J_eps)
