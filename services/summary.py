@@ -25,7 +25,7 @@ from services.records import Records
 from sim_hw.gravity import GravityModel
 from sim_hw.kraft_urdf import kraft_urdf_path
 from sim_hw.slave_site import SLAVE_HOME_Q
-from teleop_core.control.pose import relative_and_w
+from teleop_core.euler_params import relative_unchecked
 from teleop_core.kinematics import slave_arm
 from teleop_core.metrics import MetricsContext, compute_metrics
 from teleop_core.stability import lyapunov
@@ -92,7 +92,7 @@ def lyapunov_series(rec: Records, config, ticks: np.ndarray) -> np.ndarray:
             eps_m, eps_s = a["eps_m"][k], a["eps_s"][k]
             if float(eps_m @ eps_s) < 0.0:
                 eps_s = -eps_s
-            d, _ = relative_and_w(eps_m, eps_s)
+            d = relative_unchecked(eps_m, eps_s)
             e = np.concatenate([a["x_s"][k] - a["x_m"][k], d[:3]])
             elbow = ctx.slave_model.compute(a["q_s"][k]).p_base_joint[k_elb]
             terms = lyapunov(

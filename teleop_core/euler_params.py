@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from teleop_core._types import ArrayLike, FloatArray
 from teleop_core._validate import as_array, as_unit_quaternion
 
 __all__ = [
@@ -31,6 +32,8 @@ __all__ = [
     "normalize",
     "rates",
     "relative",
+    "relative_batch",
+    "relative_unchecked",
     "skew",
     "to_matrix",
     "w_matrix",
@@ -149,7 +152,7 @@ def inverse(eps) -> np.ndarray:
     return np.concatenate([-e[:3], e[3:]])
 
 
-def relative(eps_m, eps_s) -> np.ndarray:
+def relative(eps_m: ArrayLike, eps_s: ArrayLike) -> FloatArray:
     """Relative orientation of {S} seen from {M}, eqs. (14)-(16) with the errata:
 
     ``δε̂ = ε_M4 ε̂_S − ε_S4 ε̂_M − [ε̂_M]× ε̂_S``   (eq. 15, expressed in {M})
@@ -157,17 +160,53 @@ def relative(eps_m, eps_s) -> np.ndarray:
 
     These are the Euler parameters of ``R_Mᵀ R_S`` (eq. 14). The sign is *not* canonicalised:
     if the inputs are on opposite hemispheres δε4 < 0; use :func:`canonical` if needed.
-    Returns ``[δε̂, δε4]``.
+    Returns ``[δε̂, δε4]``. The inputs are validated (unit norm), then
+    :func:`relative_unchecked` computes the formula.
     """
     m = as_unit_quaternion("eps_m", eps_m)
     s = as_unit_quaternion("eps_s", eps_s)
-    return _relative(m, s)
+    return relative_unchecked(m, s)
 
 
-def _relative(m: np.ndarray, s: np.ndarray) -> np.ndarray:
-    vm, wm, vs, ws = m[:3], m[3], s[:3], s[3]
-    d = wm * vs - ws * vm - np.cross(vm, vs)
-    return np.array([d[0], d[1], d[2], wm * ws + vm @ vs])
+def relative_unchecked(eps_m: FloatArray, eps_s: FloatArray) -> FloatArray:
+    """Eqs. (15)-(16) of :func:`relative` on already validated unit quaternions (4,):
+    the one implementation of δε, used by the controllers' tick
+    (:func:`teleop_core.control.pose.relative_and_w`) and the summaries.
+
+    ``δε̂ = ε_M4 ε̂_S − ε_S4 ε̂_M − ε̂_M × ε̂_S``, ``δε4 = ε_M4 ε_S4 + ε̂_Mᵀ ε̂_S``, written out
+    in scalar arithmetic (the cross product's terms in ``np.cross``'s order).
+    """
+    x1, y1, z1, w1 = eps_m.tolist()
+    x2, y2, z2, w2 = eps_s.tolist()
+    return np.array(
+        [
+            w1 * x2 - w2 * x1 - (y1 * z2 - z1 * y2),
+            w1 * y2 - w2 * y1 - (z1 * x2 - x1 * z2),
+            w1 * z2 - w2 * z1 - (x1 * y2 - y1 * x2),
+            w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2,
+        ]
+    )
+
+
+def relative_batch(eps_m: FloatArray, eps_s: FloatArray) -> FloatArray:
+    """:func:`relative_unchecked` row by row: ``(N, 4)`` × ``(N, 4)`` → ``(N, 4)``
+    ``[δε̂, δε4]`` (eqs. 15-16), the same operations in the same order on each row (so each
+    row equals the single-row result bit for bit). No validation, no canonicalisation."""
+    m = np.asarray(eps_m, dtype=float)
+    s = np.asarray(eps_s, dtype=float)
+    if m.ndim != 2 or m.shape[1] != 4 or s.shape != m.shape:
+        raise ValueError(f"eps_m, eps_s: expected two (N, 4) arrays, got {m.shape}, {s.shape}")
+    x1, y1, z1, w1 = m.T
+    x2, y2, z2, w2 = s.T
+    return np.stack(
+        [
+            w1 * x2 - w2 * x1 - (y1 * z2 - z1 * y2),
+            w1 * y2 - w2 * y1 - (z1 * x2 - x1 * z2),
+            w1 * z2 - w2 * z1 - (x1 * y2 - y1 * x2),
+            w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2,
+        ],
+        axis=1,
+    )
 
 
 def w_matrix(eps_m, eps_s) -> np.ndarray:

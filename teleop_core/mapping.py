@@ -36,8 +36,7 @@ def pose_distance(p_a, eps_a, p_b, eps_b) -> tuple[float, float]:
     as both poses are in the same frame (both norms are invariant under a rotation of it)."""
     d = np.asarray(p_b, dtype=float) - np.asarray(p_a, dtype=float)
     a, b = np.asarray(eps_a, dtype=float), np.asarray(eps_b, dtype=float)
-    va, wa, vb, wb = a[:3], a[3], b[:3], b[3]
-    de = wa * vb - wb * va - np.cross(va, vb)  # eq. (15): δε̂ of b seen from a
+    de = ep.relative_unchecked(a, b)[:3]  # eq. (15): δε̂ of b seen from a
     return float(np.sqrt(d @ d)), float(np.sqrt(de @ de))
 
 

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from teleop_core.euler_params import relative_batch
 from teleop_core.kinematics.chain import ChainModel
 from teleop_core.messages import SafetyState
 
@@ -56,10 +57,9 @@ def engaged_mask(a: Mapping[str, np.ndarray]) -> np.ndarray:
 
 
 def orientation_errors(eps_m: np.ndarray, eps_s: np.ndarray) -> np.ndarray:
-    """|δε̂| (eq. 15) per row; invariant under q ≡ −q of either argument."""
-    vm, wm, vs, ws = eps_m[:, :3], eps_m[:, 3:], eps_s[:, :3], eps_s[:, 3:]
-    d = wm * vs - ws * vm - np.cross(vm, vs)
-    return np.linalg.norm(d, axis=1)
+    """|δε̂| (eq. 15, :func:`teleop_core.euler_params.relative_batch`) per row; invariant
+    under q ≡ −q of either argument."""
+    return np.linalg.norm(relative_batch(eps_m, eps_s)[:, :3], axis=1)
 
 
 def _rms(x: np.ndarray) -> float | None:

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from teleop_core.euler_params import relative_unchecked
 from teleop_core.poses import PoseTwist
 
 __all__ = ["CouplingError", "PoseTwist", "coupling_error", "relative_and_w"]
@@ -54,21 +55,15 @@ def coupling_error(master: PoseTwist, slave: PoseTwist) -> CouplingError:
 def relative_and_w(eps_m: np.ndarray, eps_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``[δε̂, δε4]`` (eqs. 15-16) and W (eq. 44) together, in scalar arithmetic.
 
-    Same values as :func:`teleop_core.euler_params.relative` and
-    :func:`~teleop_core.euler_params.w_matrix` (checked in tests), without their input
-    validation: this is the per-tick path, fed with already validated unit quaternions.
+    δε is :func:`teleop_core.euler_params.relative_unchecked` (the validated
+    :func:`~teleop_core.euler_params.relative` without its input check); W has the values of
+    :func:`~teleop_core.euler_params.w_matrix` (checked in tests), without its validation:
+    this is the per-tick path, fed with already validated unit quaternions.
     ``W = ½ (ε̂_S ε̂_Mᵀ + (ε_S4 I − [ε̂_S]×)(ε_M4 I − [ε̂_M]×))``, written out entry by entry.
     """
+    d = relative_unchecked(eps_m, eps_s)
     x1, y1, z1, w1 = eps_m.tolist()
     x2, y2, z2, w2 = eps_s.tolist()
-    d = np.array(
-        [
-            w1 * x2 - w2 * x1 - (y1 * z2 - z1 * y2),
-            w1 * y2 - w2 * y1 - (z1 * x2 - x1 * z2),
-            w1 * z2 - w2 * z1 - (x1 * y2 - y1 * x2),
-            w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2,
-        ]
-    )
     W = np.array(
         [
             [0.5 * (x2 * x1 + w2 * w1 - z2 * z1 - y2 * y1),
