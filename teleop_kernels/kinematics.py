@@ -148,8 +148,8 @@ def map_state(T_base_tool, J_base, qd, scale, R_map, unrotated, p_offset, R_alig
 @njit(**JIT)
 def relative_and_w(eps_m, eps_s, sign_s, d, W):
     """:func:`teleop_core.control.pose.relative_and_w` with ``ε_S`` multiplied by
-    ``sign_s`` (±1): ``[δε̂, δε4]`` of eqs. (15)-(16) into ``d`` (4,), W of eq. (44) into
-    ``W`` (3, 3)."""
+    ``sign_s`` (±1): ``[δε̂, δε4]`` of eqs. (15)-(16) into ``d`` (4,) (the formula of
+    :func:`teleop_core.euler_params.relative_unchecked`), W of eq. (44) into ``W`` (3, 3)."""
     x1, y1, z1, w1 = eps_m[0], eps_m[1], eps_m[2], eps_m[3]
     x2, y2, z2, w2 = sign_s * eps_s[0], sign_s * eps_s[1], sign_s * eps_s[2], sign_s * eps_s[3]
     d[0] = w1 * x2 - w2 * x1 - (y1 * z2 - z1 * y2)

@@ -7,7 +7,19 @@ the torque limit last (a non-finite torque becomes a zero command).
 The numpy path (``MasterController.step`` / ``SlaveController.step``) is the readable
 reference; these kernels compute the same quantities for its default configuration (Euler
 parameters, no passivity layer, no virtual walls, no force feedback) and agree with it to
-round-off (tests/test_kernels.py).
+round-off (tests/test_kernels.py). Each part names the numpy function it mirrors (the order
+of the tick: docs/equations.md, *The tick*):
+
+- :func:`_own_state`: ``SideController.own_state``;
+- ``teleop_kernels.kinematics.coupling_error``: ``teleop_core.control.pose.coupling_error``;
+- :func:`_law`: ``teleop_core.control.laws.cartesian_wrench``, ``control.steps.scale_wrench``,
+  ``safety.limits.WrenchLimit.apply``, then ``control.laws.master_torque`` /
+  ``slave_torque`` (the force feedback and passivity steps are not compiled);
+- the preload loop of :func:`master_tick`: ``friction.PreloadFunction.apply_unchecked``;
+- the τ_red loop of :func:`slave_tick`: ``control.laws.redundancy_torque`` with
+  ``kinematics.chain.elbow_jacobian`` (``SlaveController.redundancy``);
+- :func:`_finish`: ``SideController._finish`` (``safety.limits.VelocityLimit.apply``, the
+  actuation mask, ``safety.limits.TorqueLimit.apply``).
 
 Output layout (:data:`OUT_FIELDS`): one fresh float64 array per call, sliced by the caller.
 """
@@ -40,7 +52,13 @@ def out_size(n: int) -> int:
 def _law(J, e, e_dot, W, kp, kv, gain_scale, max_f, max_m, sign, wrench, tau):
     """``τ = ±J_εᵀ (K_p e + K_v ė)`` of eq. (36a/b), ``J_εᵀ w = J_fᵀ [w_v; Wᵀ w_o]``, with the
     wrench limit (force and δε̂ parts scaled to their norms) on ``gain_scale · w``.
-    Returns whether the wrench limit was active."""
+    Returns whether the wrench limit was active.
+
+    Mirrors, in order: ``teleop_core.control.laws.cartesian_wrench`` (``w = K_p e + K_v ė``),
+    ``teleop_core.control.steps.scale_wrench`` (``gain_scale · w``),
+    ``teleop_core.safety.limits.WrenchLimit.apply``, then
+    ``teleop_core.control.laws.master_torque`` (``sign = +1``) or ``slave_torque``
+    (``sign = −1``; the caller adds ``τ_other``)."""
     for r in range(6):
         w = kp[r] * e[r] + kv[r] * e_dot[r]
         wrench[r] = gain_scale * w if gain_scale != 1.0 else w
@@ -70,7 +88,8 @@ def _law(J, e, e_dot, W, kp, kv, gain_scale, max_f, max_m, sign, wrench, tau):
 @njit(**JIT)
 def _finish(tau_law, qd, v_max, damping, actuated, limit, out_tau, flags):
     """The velocity limit (``τ −= d (q̇ − clip(q̇, ±v))``), the actuation mask, the torque
-    limit (clip to ±limit; non-finite → zeros)."""
+    limit (clip to ±limit; non-finite → zeros): ``SideController._finish``, i.e.
+    ``teleop_core.safety.limits.VelocityLimit.apply`` then ``TorqueLimit.apply``."""
     n = tau_law.shape[0]
     fast = True
     for i in range(n):
@@ -123,7 +142,9 @@ def _views(out, n):
 def _own_state(q, qd, fixed, offsets, T_flange_tool, scale, R_map, unrotated, p_offset,
                R_align, own):
     """FK and Jacobian (eq. 37), then the mapping: writes the tool's pose and twist in the
-    common frame into ``own`` (13,); returns the joint frames and the mapped Jacobian."""
+    common frame into ``own`` (13,); returns the joint frames and the mapped Jacobian.
+    ``SideController.own_state`` (``ChainModel.compute_unchecked``, then
+    ``WorkspaceMapping.map_state``)."""
     n = q.shape[0]
     frames = np.empty((n, 4, 4))
     T_tool = np.empty((4, 4))
@@ -139,8 +160,9 @@ def master_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool
                 scale, R_map, unrotated, p_offset, R_align, kp, kv, max_f, max_m,
                 v_max, damping, actuated, limit, preload, preload_inv_t, preload_p):
     """:meth:`teleop_core.control.MasterController.step` (eq. 36a, then the preload
-    function of Fig. 4: ``τ + p · clip(τ / t, −1, 1)``, then the limits). ``peer`` is the
-    slave's pose ``[x, ε, v, ω]`` (13,) in the common frame."""
+    function of Fig. 4: ``τ + p · clip(τ / t, −1, 1)``, i.e.
+    ``teleop_core.friction.PreloadFunction.apply_unchecked``, then the limits). ``peer`` is
+    the slave's pose ``[x, ε, v, ω]`` (13,) in the common frame."""
     n = q.shape[0]
     out = np.zeros(8 * n + 45)
     tau, tau_law, own, e, e_dot, W, d4, wrench, flags = _views(out, n)
@@ -168,7 +190,10 @@ def slave_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool,
     """:meth:`teleop_core.control.SlaveController.step`: ``τ_grav + τ_red + τ_extra +
     gain_scale · τ_coupling`` (eqs. 36b, 28), then the limits. ``peer`` is the mapped
     master pose (13,); ``elbow`` the elbow joint's index (−1: none, τ_red is the damping
-    ``−k_damp q̇`` alone)."""
+    ``−k_damp q̇`` alone). τ_red mirrors ``SlaveController.redundancy``
+    (``teleop_core.control.laws.redundancy_torque`` with
+    ``teleop_core.kinematics.chain.elbow_jacobian``); the coupling mirrors
+    ``teleop_core.control.laws.slave_torque(J, W, w, τ_other)``."""
     n = q.shape[0]
     out = np.zeros(8 * n + 45)
     tau, tau_law, own, e, e_dot, W, d4, wrench, flags = _views(out, n)
