@@ -9,13 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from teleop_core._types import ArrayLike
+
 __all__ = ["as_array", "as_unit_quaternion"]
 
 #: Tolerance on |‖ε‖ − 1| above which a quaternion is rejected rather than normalised.
 UNIT_TOLERANCE = 1e-3
 
 
-def as_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+def as_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
     """Return ``value`` as a float64 array of ``shape``; raise ``ValueError`` naming ``name``."""
     try:
         arr = np.asarray(value, dtype=np.float64)
@@ -28,7 +30,7 @@ def as_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
     return arr
 
 
-def as_unit_quaternion(name: str, value) -> np.ndarray:
+def as_unit_quaternion(name: str, value: ArrayLike) -> np.ndarray:
     """Return ``value`` as a unit quaternion, scalar-last.
 
     Norms within :data:`UNIT_TOLERANCE` of one are normalised (round-off from integration or

@@ -35,6 +35,7 @@ import math
 
 import numpy as np
 
+from teleop_core._types import ArrayLike
 from teleop_core._validate import as_array
 from teleop_core.euler_params import _as_rotation
 
@@ -75,7 +76,7 @@ def _wrap(a: float) -> float:
     return math.remainder(a, 2.0 * math.pi)
 
 
-def _angles(angles) -> tuple[float, float, float]:
+def _angles(angles: ArrayLike) -> tuple[float, float, float]:
     a = as_array("angles", angles, (3,))
     return float(a[0]), float(a[1]), float(a[2])
 
@@ -88,13 +89,13 @@ def _safe_inverse(x: float) -> float:
 # ---------------------------------------------------------------- Z-Y-Z (rotating axes)
 
 
-def zyz_to_matrix(angles) -> np.ndarray:
+def zyz_to_matrix(angles: ArrayLike) -> np.ndarray:
     """``R = Rz(alpha) Ry(beta) Rz(gamma)`` for ``angles = [alpha, beta, gamma]``."""
     a, b, g = _angles(angles)
     return _rz(a) @ _ry(b) @ _rz(g)
 
 
-def zyz_from_matrix(R) -> np.ndarray:
+def zyz_from_matrix(R: ArrayLike) -> np.ndarray:
     """Z-Y-Z angles of ``R``: alpha, gamma in [−π, π], beta in [0, π].
 
     alpha comes from the third column (``r13 = cos a sin b``, ``r23 = sin a sin b``); gamma from
@@ -115,7 +116,7 @@ def zyz_from_matrix(R) -> np.ndarray:
     return np.array([alpha, beta, _wrap(gamma)])
 
 
-def zyz_rate_matrix(angles) -> np.ndarray:
+def zyz_rate_matrix(angles: ArrayLike) -> np.ndarray:
     """E with ``omega_base = E @ [alpha_dot, beta_dot, gamma_dot]`` (det E = −sin beta).
 
     Columns: z, ``Rz(alpha) y`` and ``Rz(alpha) Ry(beta) z``.
@@ -125,7 +126,7 @@ def zyz_rate_matrix(angles) -> np.ndarray:
     return np.array([[0.0, -sa, ca * sb], [0.0, ca, sa * sb], [1.0, 0.0, cb]])
 
 
-def zyz_inverse_rate_matrix(angles) -> np.ndarray:
+def zyz_inverse_rate_matrix(angles: ArrayLike) -> np.ndarray:
     """E⁻¹ with ``angle_rates = E⁻¹ @ omega_base``; entries carry cosec(beta) [Fu,87].
 
     Singular at beta = 0 and beta = π: returned entries are then huge (~1e308), never NaN.
@@ -142,7 +143,7 @@ def zyz_inverse_rate_matrix(angles) -> np.ndarray:
     )
 
 
-def zyz_condition(angles) -> float:
+def zyz_condition(angles: ArrayLike) -> float:
     """2-norm condition number of :func:`zyz_rate_matrix`: ``(1 + |cos b|) / |sin b|``.
 
     (EᵀE has eigenvalues 1 and 1 ± cos beta.) ``inf`` at beta = 0 or π, ≈ 2/beta near 0.
@@ -155,13 +156,13 @@ def zyz_condition(angles) -> float:
 # ---------------------------------------------------------------- roll-pitch-yaw (fixed axes)
 
 
-def rpy_to_matrix(angles) -> np.ndarray:
+def rpy_to_matrix(angles: ArrayLike) -> np.ndarray:
     """``R = Rz(gamma) Ry(beta) Rx(alpha)``, ``angles = [alpha, beta, gamma]`` (fixed x, y, z)."""
     a, b, g = _angles(angles)
     return _rz(g) @ _ry(b) @ _rx(a)
 
 
-def rpy_from_matrix(R) -> np.ndarray:
+def rpy_from_matrix(R: ArrayLike) -> np.ndarray:
     """Roll-pitch-yaw of ``R``: alpha, gamma in [−π, π], beta in [−π/2, π/2].
 
     alpha from the third row (``r32 = cos b sin a``, ``r33 = cos b cos a``); gamma from
@@ -181,7 +182,7 @@ def rpy_from_matrix(R) -> np.ndarray:
     return np.array([alpha, beta, _wrap(gamma)])
 
 
-def rpy_rate_matrix(angles) -> np.ndarray:
+def rpy_rate_matrix(angles: ArrayLike) -> np.ndarray:
     """E with ``omega_base = E @ [alpha_dot, beta_dot, gamma_dot]`` (det E = cos beta).
 
     Columns: ``Rz(gamma) Ry(beta) x``, ``Rz(gamma) y`` and z.
@@ -191,7 +192,7 @@ def rpy_rate_matrix(angles) -> np.ndarray:
     return np.array([[cg * cb, -sg, 0.0], [sg * cb, cg, 0.0], [-sb, 0.0, 1.0]])
 
 
-def rpy_inverse_rate_matrix(angles) -> np.ndarray:
+def rpy_inverse_rate_matrix(angles: ArrayLike) -> np.ndarray:
     """E⁻¹ with ``angle_rates = E⁻¹ @ omega_base``; entries carry sec(beta) [Fu,87].
 
     Singular at beta = ±π/2: returned entries are then huge (≈1.6e16 for the float nearest
@@ -209,7 +210,7 @@ def rpy_inverse_rate_matrix(angles) -> np.ndarray:
     )
 
 
-def rpy_condition(angles) -> float:
+def rpy_condition(angles: ArrayLike) -> float:
     """2-norm condition number of :func:`rpy_rate_matrix`: ``(1 + |sin b|) / |cos b|``."""
     _, b, _ = _angles(angles)
     cb = abs(math.cos(b))

@@ -46,7 +46,7 @@ IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 ROTATION_TOLERANCE = 1e-3
 
 
-def skew(v) -> np.ndarray:
+def skew(v: ArrayLike) -> np.ndarray:
     """Cross-product matrix ``[v]×`` of eq. (11): ``skew(a) @ b == a × b``."""
     return _skew(as_array("v", v, (3,)))
 
@@ -56,7 +56,7 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
-def normalize(eps) -> np.ndarray:
+def normalize(eps: ArrayLike) -> np.ndarray:
     """Scale ``eps`` to unit norm (eq. 6). Raises ``ValueError`` for a zero or non-finite input."""
     e = as_array("eps", eps, (4,))
     n = float(np.sqrt(e @ e))
@@ -65,13 +65,13 @@ def normalize(eps) -> np.ndarray:
     return e / n
 
 
-def canonical(eps) -> np.ndarray:
+def canonical(eps: ArrayLike) -> np.ndarray:
     """Return the representative with ``ε4 ≥ 0`` (the paper's uniqueness rule, after eq. 8)."""
     e = as_unit_quaternion("eps", eps)
     return -e if e[3] < 0.0 else e
 
 
-def from_axis_angle(axis, theta_rad: float) -> np.ndarray:
+def from_axis_angle(axis: ArrayLike, theta_rad: float) -> np.ndarray:
     """Euler parameters of a rotation by ``theta_rad`` about ``axis`` (eqs. 1-4)."""
     k = as_array("axis", axis, (3,))
     n = float(np.sqrt(k @ k))
@@ -81,7 +81,7 @@ def from_axis_angle(axis, theta_rad: float) -> np.ndarray:
     return np.concatenate([k / n * math.sin(half), [math.cos(half)]])
 
 
-def to_matrix(eps) -> np.ndarray:
+def to_matrix(eps: ArrayLike) -> np.ndarray:
     """Rotation matrix of ``eps``, eq. (9) (equivalently eq. 5):
 
     ``R = (ε4² − ε̂ᵀε̂) I + 2 ε̂ε̂ᵀ + 2 ε4 [ε̂]×``
@@ -91,7 +91,7 @@ def to_matrix(eps) -> np.ndarray:
     return (w * w - v @ v) * np.eye(3) + 2.0 * np.outer(v, v) + 2.0 * w * _skew(v)
 
 
-def from_matrix(R) -> np.ndarray:
+def from_matrix(R: ArrayLike) -> np.ndarray:
     """Euler parameters of a rotation matrix, with ``ε4 ≥ 0``; robust for every rotation.
 
     Shepperd's method: of the four candidates ``4ε_i² = 1 ± ...`` the largest is taken as the
@@ -129,7 +129,7 @@ def from_matrix_unchecked(m: np.ndarray) -> np.ndarray:
     return np.array([x / n, y / n, z / n, w / n])
 
 
-def _as_rotation(name: str, value) -> np.ndarray:
+def _as_rotation(name: str, value: ArrayLike) -> np.ndarray:
     m = as_array(name, value, (3, 3))
     err = float(np.max(np.abs(m.T @ m - np.eye(3))))
     if err > ROTATION_TOLERANCE or abs(float(np.linalg.det(m)) - 1.0) > ROTATION_TOLERANCE:
@@ -137,7 +137,7 @@ def _as_rotation(name: str, value) -> np.ndarray:
     return m
 
 
-def multiply(eps_a, eps_b) -> np.ndarray:
+def multiply(eps_a: ArrayLike, eps_b: ArrayLike) -> np.ndarray:
     """Composition: ``to_matrix(multiply(a, b)) == to_matrix(a) @ to_matrix(b)`` (Hamilton)."""
     a = as_unit_quaternion("eps_a", eps_a)
     b = as_unit_quaternion("eps_b", eps_b)
@@ -146,7 +146,7 @@ def multiply(eps_a, eps_b) -> np.ndarray:
     return np.concatenate([v, [wa * wb - va @ vb]])
 
 
-def inverse(eps) -> np.ndarray:
+def inverse(eps: ArrayLike) -> np.ndarray:
     """Inverse rotation (the conjugate): ``to_matrix(inverse(e)) == to_matrix(e).T`` (eq. 10)."""
     e = as_unit_quaternion("eps", eps)
     return np.concatenate([-e[:3], e[3:]])
@@ -209,7 +209,7 @@ def relative_batch(eps_m: FloatArray, eps_s: FloatArray) -> FloatArray:
     )
 
 
-def w_matrix(eps_m, eps_s) -> np.ndarray:
+def w_matrix(eps_m: ArrayLike, eps_s: ArrayLike) -> np.ndarray:
     """The W matrix of eq. (44): ``d(δε̂)/dt = W (ω_S − ω_M)`` (eq. 43), ω in the base frame.
 
     ``W = ½ [ ε̂_S ε̂_Mᵀ + (ε_S4 I − [ε̂_S]×)(ε_M4 I − [ε̂_M]×) ]``
@@ -224,7 +224,7 @@ def _w_matrix(m: np.ndarray, s: np.ndarray) -> np.ndarray:
     return 0.5 * (np.outer(s[:3], m[:3]) + (s[3] * eye - _skew(s)) @ (m[3] * eye - _skew(m)))
 
 
-def rates(eps, omega_base) -> np.ndarray:
+def rates(eps: ArrayLike, omega_base: ArrayLike) -> np.ndarray:
     """Euler-parameter rates ``[ε̂̇, ε̇4]`` for angular velocity ``omega_base`` in {A}:
 
     ``ε̇4 = −½ ε̂ᵀ ω``   (eq. 12),   ``ε̂̇ = ½ (ε4 I − [ε̂]×) ω``   (eq. 13)
@@ -236,7 +236,7 @@ def rates(eps, omega_base) -> np.ndarray:
     return np.array([dv[0], dv[1], dv[2], -0.5 * (v @ w)])
 
 
-def angle(eps) -> float:
+def angle(eps: ArrayLike) -> float:
     """Rotation angle in [0, π] of ``eps`` (q and −q give the same angle)."""
     e = as_unit_quaternion("eps", eps)
     return 2.0 * math.atan2(float(np.sqrt(e[:3] @ e[:3])), abs(float(e[3])))

@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from teleop_core._types import ArrayLike
+
 __all__ = ["Deadband", "JointFriction", "PreloadFunction", "kraft_default_preload"]
 
 #: Kraft defaults as fractions of each joint's torque limit (joints 1..6), see module doc.
@@ -29,7 +31,7 @@ KRAFT_PRELOAD_FRACTIONS = (0.10, 0.10, 0.10, 0.05, 0.05, 0.0)
 KRAFT_THRESHOLD_FRACTION = 0.01
 
 
-def _per_joint(name: str, value, n: int | None = None) -> tuple[float, ...]:
+def _per_joint(name: str, value: ArrayLike, n: int | None = None) -> tuple[float, ...]:
     """Finite, non-negative per-joint values as a tuple; a scalar is broadcast to ``n``."""
     try:
         arr = np.asarray(value, dtype=np.float64)
@@ -48,7 +50,7 @@ def _per_joint(name: str, value, n: int | None = None) -> tuple[float, ...]:
     return tuple(float(x) for x in arr)
 
 
-def _joint_array(name: str, value, n: int) -> np.ndarray:
+def _joint_array(name: str, value: ArrayLike, n: int) -> np.ndarray:
     """``value`` as a float array whose last axis has length ``n``, all finite."""
     try:
         arr = np.asarray(value, dtype=np.float64)
@@ -105,7 +107,7 @@ class PreloadFunction:
     def n_joints(self) -> int:
         return len(self.preload_nm)
 
-    def __call__(self, tau_cmd) -> np.ndarray:
+    def __call__(self, tau_cmd: ArrayLike) -> np.ndarray:
         """Compensated torque for ``tau_cmd`` (shape ``(n,)`` or ``(..., n)``)."""
         return self.apply_unchecked(_joint_array("tau_cmd", tau_cmd, self.n_joints))
 
@@ -115,7 +117,7 @@ class PreloadFunction:
         blend = np.minimum(np.maximum(tau * self._inv_t, -1.0), 1.0)
         return tau + self._p * blend
 
-    def in_blend_zone(self, tau_cmd) -> np.ndarray:
+    def in_blend_zone(self, tau_cmd: ArrayLike) -> np.ndarray:
         """True where ``|tau_cmd| < threshold`` (where PLF ∘ deadband is not the identity)."""
         tau = _joint_array("tau_cmd", tau_cmd, self.n_joints)
         return np.abs(tau) < self._t
@@ -140,16 +142,16 @@ class Deadband:
     def n_joints(self) -> int:
         return len(self.width_nm)
 
-    def __call__(self, tau) -> np.ndarray:
+    def __call__(self, tau: ArrayLike) -> np.ndarray:
         """Output torque for command ``tau`` (shape ``(n,)`` or ``(..., n)``)."""
         t = _joint_array("tau", tau, self.n_joints)
         return np.sign(t) * np.maximum(np.abs(t) - self._w, 0.0)
 
 
 def kraft_default_preload(
-    torque_limits_nm,
+    torque_limits_nm: ArrayLike,
     threshold_fraction: float = KRAFT_THRESHOLD_FRACTION,
-    fractions=KRAFT_PRELOAD_FRACTIONS,
+    fractions: ArrayLike = KRAFT_PRELOAD_FRACTIONS,
 ) -> PreloadFunction:
     """The paper's PLF for the six Kraft joints from their torque limits (command ranges).
 
@@ -193,12 +195,12 @@ class JointFriction:
     def n_joints(self) -> int:
         return len(self.static_nm)
 
-    def sliding(self, qd_rad_s) -> np.ndarray:
+    def sliding(self, qd_rad_s: ArrayLike) -> np.ndarray:
         """Kinetic friction ``−coulomb·sign(qd) − viscous·qd`` (any velocity)."""
         qd = _joint_array("qd_rad_s", qd_rad_s, self.n_joints)
         return -np.array(self.coulomb_nm) * np.sign(qd) - np.array(self.viscous_nm_s_per_rad) * qd
 
-    def torque(self, qd_rad_s, tau_applied_nm) -> np.ndarray:
+    def torque(self, qd_rad_s: ArrayLike, tau_applied_nm: ArrayLike) -> np.ndarray:
         """Friction torque acting on the joint (add it to the applied torque)."""
         qd = _joint_array("qd_rad_s", qd_rad_s, self.n_joints)
         tau = _joint_array("tau_applied_nm", tau_applied_nm, self.n_joints)

@@ -17,18 +17,21 @@ feels ``s`` times the coupling force; with ``K_pm = α K_ps`` the operator feels
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import ClassVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, PositiveFloat
 
 from teleop_core import euler_params as ep
+from teleop_core._types import ArrayLike, FloatArray
 from teleop_core.euler_angles import rpy_to_matrix
 from teleop_core.poses import PoseTwist
 
 __all__ = ["MappingConfig", "WorkspaceMapping", "pose_distance"]
 
 
-def pose_distance(p_a, eps_a, p_b, eps_b) -> tuple[float, float]:
+def pose_distance(p_a: ArrayLike, eps_a: ArrayLike, p_b: ArrayLike,
+                  eps_b: ArrayLike) -> tuple[float, float]:
     """``(|p_b − p_a|, |δε̂|)``: how far pose b is from pose a (positions in metres, Euler
     parameters scalar-last ``[ε̂, ε4]``), as a distance and the norm of the vector part of
     their relative Euler parameters (eq. 15, with the errata's sign
@@ -48,6 +51,9 @@ class WorkspaceMapping:
     R_slave_master: np.ndarray = field(default_factory=lambda: np.eye(3))
     p_offset_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
     R_align: np.ndarray = field(default_factory=lambda: np.eye(3))
+    #: Set per instance by ``__post_init__`` (the identity base rotation); a ClassVar only for
+    #: the type checker, so that it is not a dataclass field.
+    _unrotated: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.scale) and self.scale > 0.0):
@@ -77,14 +83,16 @@ class WorkspaceMapping:
         out[3:] = R @ J_base[3:]
         return out
 
-    def map_state(self, T_base_tool, J_base, qd) -> tuple[PoseTwist, np.ndarray]:
+    def map_state(self, T_base_tool: FloatArray, J_base: FloatArray,
+                  qd: ArrayLike) -> tuple[PoseTwist, np.ndarray]:
         """The mapped pose and twist (from ``J q̇``) and the mapped Jacobian."""
         J = self.map_jacobian(J_base)
         twist = J @ qd
         p, eps = self.map_pose(T_base_tool)
         return PoseTwist(p, eps, twist[:3], twist[3:]), J
 
-    def unmap_offset(self, offset_common_m, rotvec_common_rad):
+    def unmap_offset(self, offset_common_m: ArrayLike,
+                     rotvec_common_rad: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """A displacement and rotation vector of the common frame seen in the master's base:
         ``(R_mapᵀ d / s, R_mapᵀ r)`` (scripted operators are written in the common frame)."""
         R = self.R_slave_master

@@ -66,7 +66,8 @@ def _rms(x: np.ndarray) -> float | None:
     return None if x.size == 0 else float(np.sqrt(np.mean(x * x)))
 
 
-def _force_reflection(a, phase, ctx: MetricsContext) -> float | None:
+def _force_reflection(a: Mapping[str, np.ndarray], phase: np.ndarray,
+                      ctx: MetricsContext) -> float | None:
     hold = np.nonzero(phase == "hold")[0]
     if hold.size < 2:
         return None
@@ -79,7 +80,7 @@ def _force_reflection(a, phase, ctx: MetricsContext) -> float | None:
     return float(np.linalg.norm(f_hand + f_contact) / norm * 100.0)
 
 
-def _elbow_rms(a, mask, ctx: MetricsContext) -> float | None:
+def _elbow_rms(a: Mapping[str, np.ndarray], mask: np.ndarray, ctx: MetricsContext) -> float | None:
     axes = ctx.elbow_gain > 0.0
     if not axes.any() or not mask.any():
         return None

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from teleop_core._types import ArrayLike
 from teleop_core._validate import as_array, as_unit_quaternion
 
 __all__ = ["PoseTwist"]
@@ -22,7 +23,8 @@ class PoseTwist:
     angular_rad_per_s: np.ndarray
 
     @staticmethod
-    def checked(position_m, eps, linear_m_per_s, angular_rad_per_s) -> PoseTwist:
+    def checked(position_m: ArrayLike, eps: ArrayLike, linear_m_per_s: ArrayLike,
+                angular_rad_per_s: ArrayLike) -> PoseTwist:
         """Build from untrusted input: shapes, finiteness and a unit quaternion enforced."""
         return PoseTwist(
             as_array("position_m", position_m, (3,)),

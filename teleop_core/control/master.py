@@ -10,13 +10,17 @@ only; moments are not fed back).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from teleop_core._types import ArrayLike
 from teleop_core.control.laws import master_torque
 from teleop_core.control.pose import PoseTwist
 from teleop_core.control.side import ControlTick, SideController
 from teleop_core.control.steps import force_feedback
 from teleop_core.control.virtual_walls import wall_force
+from teleop_core.friction import PreloadFunction
 
 __all__ = ["MasterController"]
 
@@ -26,15 +30,16 @@ class MasterController(SideController):
 
     sign = 1.0
 
-    def __init__(self, *args, preload=None, force_feedback_gain: float = 0.0, **kwargs) -> None:
+    def __init__(self, *args: Any, preload: PreloadFunction | None = None,
+                 force_feedback_gain: float = 0.0, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.preload = preload
         if not (np.isfinite(force_feedback_gain) and force_feedback_gain >= 0.0):
             raise ValueError(f"force_feedback_gain: must be >= 0, got {force_feedback_gain}")
         self.force_feedback_gain = float(force_feedback_gain)
 
-    def step(self, q, qd, peer: PoseTwist | None, gain_scale: float = 1.0,
-             peer_energy_j: float = 0.0, peer_wrench=None) -> ControlTick:
+    def step(self, q: ArrayLike, qd: ArrayLike, peer: PoseTwist | None, gain_scale: float = 1.0,
+             peer_energy_j: float = 0.0, peer_wrench: ArrayLike | None = None) -> ControlTick:
         """One tick. Without a peer (or with ``gain_scale == 0``) the master is left free.
         ``peer_energy_j`` is the slave's ``E_in`` for the passivity layer (if enabled),
         ``peer_wrench`` the slave's measured wrench for the force feedback (if enabled)."""

@@ -6,6 +6,7 @@ linear and angular velocity, all in the common frame of the workspace mapping).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,7 +14,7 @@ import numpy as np
 from teleop_core.euler_params import relative_unchecked
 from teleop_core.poses import PoseTwist
 
-__all__ = ["CouplingError", "PoseTwist", "coupling_error", "relative_and_w"]
+__all__ = ["CouplingError", "Orientation", "PoseTwist", "coupling_error", "relative_and_w"]
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,11 @@ class CouplingError:
     delta_eps4: float
     G_m: np.ndarray
     G_s: np.ndarray
+
+
+#: The coupling error's signature (``coupling_error``, or the Euler-angle variant of
+#: :mod:`teleop_core.control.euler_angle`): ``(master, slave) → CouplingError``.
+Orientation = Callable[[PoseTwist, PoseTwist], CouplingError]
 
 
 def coupling_error(master: PoseTwist, slave: PoseTwist) -> CouplingError:

@@ -19,11 +19,11 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat
 
-from teleop_core._types import FloatArray
+from teleop_core._types import ArrayLike, FloatArray
 from teleop_core.control.gains import CartesianGains
 from teleop_core.control.laws import cartesian_wrench
-from teleop_core.control.passivity import PassivityLayer, PassivityStep
-from teleop_core.control.pose import CouplingError, PoseTwist, coupling_error
+from teleop_core.control.passivity import PassivityConfig, PassivityLayer, PassivityStep
+from teleop_core.control.pose import CouplingError, Orientation, PoseTwist, coupling_error
 from teleop_core.control.steps import add_force_feedback, passivity_step, scale_wrench
 from teleop_core.kinematics.chain import ChainData, ChainModel
 from teleop_core.mapping import WorkspaceMapping
@@ -71,7 +71,7 @@ class SideController:
         gains: CartesianGains,
         mapping: WorkspaceMapping | None = None,
         limits: LimitsConfig | None = None,
-        orientation=coupling_error,
+        orientation: Orientation = coupling_error,
     ) -> None:
         limits = limits or LimitsConfig()
         self.orientation = orientation
@@ -90,13 +90,14 @@ class SideController:
         #: Forbidden zones with this side's gains (teleop_core.control.virtual_walls).
         self.zones = None
 
-    def enable_passivity(self, config, period_s: float, power_scale: float) -> None:
+    def enable_passivity(self, config: PassivityConfig, period_s: float,
+                         power_scale: float) -> None:
         """Put a passivity observer/controller on this side's port (docs/passivity.md)."""
         kp = self.kp
         weight = float(np.mean(kp[3:]) / np.mean(kp[:3]))
         self.passivity = PassivityLayer(config, period_s, power_scale, weight)
 
-    def own_state(self, q, qd) -> tuple[ChainData, PoseTwist, np.ndarray]:
+    def own_state(self, q: ArrayLike, qd: ArrayLike) -> tuple[ChainData, PoseTwist, np.ndarray]:
         """Kinematics at ``q``, the tool's pose/twist and Jacobian in the common frame."""
         q = np.asarray(q, dtype=float)
         if q.shape != (self.model.dof,):
@@ -137,7 +138,8 @@ class SideController:
         if self.passivity is not None:
             self.passivity.idle()
 
-    def _finish(self, tau_law, qd, own, err, wrench, active: list[str],
+    def _finish(self, tau_law: FloatArray, qd: FloatArray, own: PoseTwist,
+                err: CouplingError | None, wrench: FloatArray, active: list[str],
                 J_eps: np.ndarray | None = None) -> ControlTick:
         tau, v_active = self._velocity_limit.apply(tau_law, qd)
         if v_active:

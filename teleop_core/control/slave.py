@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from teleop_core._types import ArrayLike, FloatArray
 from teleop_core.control.gains import CouplingGains
 from teleop_core.control.laws import redundancy_torque, slave_torque
-from teleop_core.control.pose import PoseTwist, coupling_error
+from teleop_core.control.pose import Orientation, PoseTwist, coupling_error
 from teleop_core.control.side import ControlTick, LimitsConfig, SideController
 from teleop_core.control.virtual_walls import constrained_target, wall_force
-from teleop_core.kinematics.chain import ChainModel, elbow_jacobian
+from teleop_core.kinematics.chain import ChainData, ChainModel, elbow_jacobian
 
 __all__ = ["SlaveController"]
 
@@ -31,16 +32,16 @@ class SlaveController(SideController):
         self,
         model: ChainModel,
         gains: CouplingGains,
-        elbow_target_m=None,
+        elbow_target_m: ArrayLike | None = None,
         limits: LimitsConfig | None = None,
-        orientation=coupling_error,
+        orientation: Orientation = coupling_error,
     ) -> None:
         super().__init__(model, gains.slave, None, limits, orientation)
         self.k_elb = gains.k_elb
         self.k_damp = gains.joint_damping_nm_s_per_rad
         self.elbow_target_m = None if elbow_target_m is None else np.asarray(elbow_target_m)
 
-    def redundancy(self, data, qd) -> np.ndarray:
+    def redundancy(self, data: ChainData, qd: FloatArray) -> np.ndarray:
         """τ_red of eq. (28) at the current configuration."""
         k = self.model.elbow_joint
         if k is None or self.elbow_target_m is None:
@@ -49,18 +50,19 @@ class SlaveController(SideController):
         J_elb = elbow_jacobian(data, k)
         return redundancy_torque(J_elb, self.k_elb, self.elbow_target_m, x_elb, self.k_damp, qd)
 
-    def hold_torque(self, q, qd, q_hold, stiffness, damping) -> np.ndarray:
+    def hold_torque(self, q: FloatArray, qd: FloatArray, q_hold: FloatArray,
+                    stiffness: FloatArray | float, damping: FloatArray | float) -> FloatArray:
         """Joint-space hold used by the safety machine: ``K (q_hold − q) − D q̇`` (per joint)."""
         return stiffness * (q_hold - q) - damping * qd
 
     def step(
         self,
-        q,
-        qd,
+        q: ArrayLike,
+        qd: ArrayLike,
         peer: PoseTwist | None,
-        tau_grav=None,
+        tau_grav: FloatArray | None = None,
         gain_scale: float = 1.0,
-        tau_extra=None,
+        tau_extra: FloatArray | None = None,
         peer_energy_j: float = 0.0,
     ) -> ControlTick:
         """One tick: ``τ_grav + τ_red + gain_scale · τ_coupling + τ_extra``, then the limits.

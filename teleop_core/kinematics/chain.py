@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from teleop_core._linalg import cross_rows
+from teleop_core._types import ArrayLike
 from teleop_core._validate import as_array
 
 __all__ = ["ChainData", "ChainModel", "Joint"]
@@ -110,7 +111,7 @@ class ChainModel:
     def actuated(self) -> np.ndarray:
         return self._actuated
 
-    def compute(self, q) -> ChainData:
+    def compute(self, q: ArrayLike) -> ChainData:
         """All frames, the tool pose and the Jacobian at ``q`` (one pass over the chain).
 
         The joint-local transforms ``T_parent_joint RotZ(θ_i)`` are built for all joints at
@@ -146,11 +147,11 @@ class ChainModel:
         J[:3] = _CROSS @ (z[:, None, :] * d[None, :, :]).reshape(9, n)  # z_i × (p − p_i)
         return ChainData(q, frames[:, :3, :3], p_all, T_base_tool, J)
 
-    def fk(self, q) -> np.ndarray:
+    def fk(self, q: ArrayLike) -> np.ndarray:
         """4×4 pose of the tool frame in the base frame, ``T_base_tool``."""
         return self.compute(q).T_base_tool
 
-    def link_frames(self, q) -> np.ndarray:
+    def link_frames(self, q: ArrayLike) -> np.ndarray:
         """(dof, 4, 4) poses of every joint frame in the base frame (after the joint rotation)."""
         data = self.compute(q)
         T = np.zeros((self.dof, 4, 4))
@@ -159,15 +160,15 @@ class ChainModel:
         T[:, 3, 3] = 1.0
         return T
 
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: ArrayLike) -> np.ndarray:
         """6×dof geometric Jacobian ``[v; ω]`` in the base frame at the tool point (eq. 37)."""
         return self.compute(q).J_base
 
-    def elbow_position(self, q) -> np.ndarray:
+    def elbow_position(self, q: ArrayLike) -> np.ndarray:
         """Position of the elbow (origin of joint ``elbow_joint``'s frame) in the base frame."""
         return self.compute(q).p_base_joint[self._elbow_index()]
 
-    def elbow_jacobian(self, q) -> np.ndarray:
+    def elbow_jacobian(self, q: ArrayLike) -> np.ndarray:
         """3×dof positional Jacobian of the elbow point: ``ẋ_elb = J_elb q̇`` (for eq. 28)."""
         return elbow_jacobian(self.compute(q), self._elbow_index())
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -38,6 +39,6 @@ def dh_fixed_transform(row: DHRow) -> np.ndarray:
     return T
 
 
-def dh_joint(name: str, row: DHRow, **limits) -> Joint:
+def dh_joint(name: str, row: DHRow, **limits: Any) -> Joint:
     """A :class:`Joint` from a DH row; ``limits`` are passed to :class:`Joint`."""
     return Joint(name, dh_fixed_transform(row), math.radians(row.offset_deg), **limits)

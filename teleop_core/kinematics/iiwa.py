@@ -11,6 +11,7 @@ term of eq. (28).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -38,7 +39,7 @@ IIWA_EFFORT_LIMITS_NM = (150.0, 150.0, 100.0, 100.0, 80.0, 30.0, 30.0)
 IIWA_ELBOW_JOINT = 3  # zero-based index of lbr_iiwa_joint_4
 
 
-def urdf_origin(xyz, rpy) -> np.ndarray:
+def urdf_origin(xyz: Sequence[float], rpy: Sequence[float]) -> np.ndarray:
     """4×4 transform of a URDF ``<origin xyz rpy>`` (``R = Rz(y) Ry(p) Rx(r)``)."""
     r, p, y = rpy
     cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),

@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 
+from teleop_core._types import ArrayLike
 from teleop_core._validate import as_array
 from teleop_core.kinematics.chain import ChainModel
 from teleop_core.kinematics.dh import DHRow, dh_joint
@@ -70,7 +71,7 @@ def kraft_master() -> ChainModel:
     return ChainModel("kraft_master", joints)
 
 
-def kraft_jacobian_frame3(q) -> np.ndarray:
+def kraft_jacobian_frame3(q: ArrayLike) -> np.ndarray:
     """Closed-form Kraft Jacobian ``[v; ω]`` at the tool point, expressed in DH frame 3.
 
     Appendix A1 of the paper with the errata's corrections; ``θ_i = q_i + offset_i``

@@ -87,6 +87,7 @@ class SafetyMachine:
         self._fresh_run = 0
         self._confirmed, self._resumed = False, False
         self._kept = False  # master: this FADE may resume on the mapping the slave engaged on
+        self._seg_kind: str | None = None
         self._seg_gain, self._seg_kind, self._seg_n = 0.0, None, 0  # FADE: the gain's piece
         self._estop = False
 
@@ -150,7 +151,8 @@ class SafetyMachine:
         self._ramp_from, self._resumed, self._ramp_n = ramp_from, resumed, 0
         self._confirmed = False
 
-    def _master(self, fresh: bool, recovered: bool, peer_state, engage_request: bool,
+    def _master(self, fresh: bool, recovered: bool, peer_state: SafetyState | None,
+                engage_request: bool,
                 clutch: bool) -> bool:
         s, cfg = self.state, self.config
         may_engage = not clutch and (cfg.auto_engage or engage_request)
@@ -189,7 +191,8 @@ class SafetyMachine:
                 return not self._confirmed and not self._resumed
         return False
 
-    def _slave(self, fresh: bool, recovered: bool, peer_state, error, held_error) -> None:
+    def _slave(self, fresh: bool, recovered: bool, peer_state: SafetyState | None,
+               error: tuple[float, float], held_error: tuple[float, float]) -> None:
         engaged_peer = fresh and peer_state == SafetyState.ENGAGED
         if self.state == SafetyState.ENGAGED:
             if not engaged_peer:

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from teleop_core._types import ArrayLike
 from teleop_core._validate import as_array
 
 
-def _vector(name: str, value) -> np.ndarray:
+def _vector(name: str, value: ArrayLike) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -17,7 +18,7 @@ def _vector(name: str, value) -> np.ndarray:
     return as_array(name, arr, arr.shape)
 
 
-def _gain(name: str, value, k: int) -> np.ndarray:
+def _gain(name: str, value: ArrayLike, k: int) -> np.ndarray:
     """A k×k gain matrix from a diagonal (shape (k,)) or a full matrix (k, k)."""
     arr = np.asarray(value, dtype=np.float64)
     if arr.ndim == 1:

@@ -100,7 +100,8 @@ class AxisLoop:
         """Whole ticks in a round trip of ``rtt_ms``."""
         return math.floor(rtt_ms / 1000.0 / self.period_s + 1e-9)
 
-    def closed_sides(self):
+    def closed_sides(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                    np.ndarray]:
         """``(Ā_m, B_m, g_m, Ā_s, B_s, g_s)``: each side's tick map with its own feedback
         closed, and the row ``g`` whose product with a side's state is what the *peer* uses
         (``g_m = [K_ps, K_vs]``; ``g_s = [K_pm, K_vm(, k_f)]``)."""
@@ -136,7 +137,8 @@ def _expm(M: np.ndarray) -> np.ndarray:
     return out
 
 
-def side_tick(side: SideAxis, period_s: float, integrator: str = "semi_implicit"):
+def side_tick(side: SideAxis, period_s: float, integrator: str = "semi_implicit",
+              ) -> tuple[np.ndarray, np.ndarray]:
     """``(A, B)`` of one control period, ``[x; v]⁺ = A [x; v] + B u`` with ``u`` held."""
     m, k_l, b_l = side.mass_kg, side.spring_n_per_m, side.damper_n_s_per_m
     k_e, b_e = side.contact_stiffness_n_per_m, side.contact_damping_n_s_per_m
@@ -198,7 +200,8 @@ def loop_polynomials(loop: AxisLoop) -> tuple[np.ndarray, np.ndarray]:
     ``a_i = det(zI − Ā_i)`` and ``n_i = g_i adj(zI − Ā_i) B_i = det(zI − Ā_i + B_i g_i) −
     a_i`` (the matrix determinant lemma); the loop's poles are the roots of ``z^d a − n``."""
     Am, Bm, gm, As, Bs, gs = loop.closed_sides()
-    a, n = np.ones(1), np.ones(1)
+    a: np.ndarray = np.ones(1)
+    n: np.ndarray = np.ones(1)
     for A, B, g in ((Am, Bm, gm), (As, Bs, gs)):
         char = np.real(np.poly(A))
         a = np.polymul(a, char)

@@ -12,6 +12,7 @@ delay can destabilise the loop (Rouché's theorem): :func:`loop_gain_peak`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +31,8 @@ __all__ = ["DelayMarginResult", "delay_margin", "loop_gain_peak", "unstable_root
 RADIUS_TOLERANCE = 1e-9
 
 
-def _phase_change(p, theta: np.ndarray, depth: int = 8) -> float:
+def _phase_change(p: Callable[[np.ndarray], np.ndarray], theta: np.ndarray,
+                  depth: int = 8) -> float:
     """Change of ``arg p(θ)`` along ``theta``; steps of more than 1 rad (a root close to the
     circle) are resampled 32 times finer, up to ``depth`` times."""
     values = p(theta)
@@ -47,7 +49,7 @@ def unstable_roots(loop: AxisLoop, rtt_ticks: int) -> int:
     d = int(rtt_ticks)
     a, n = loop_polynomials(loop)
 
-    def p(theta):
+    def p(theta: np.ndarray) -> np.ndarray:
         z = np.exp(1j * theta)
         return np.exp(1j * d * theta) * np.polyval(a, z) - np.polyval(n, z)
 
@@ -86,7 +88,8 @@ def _unstable(loop: AxisLoop, d: int) -> bool:
 
 
 def delay_margin(loop: AxisLoop, max_rtt_ms: float = 1000.0,
-                 curve_rtts_ms=(0.0, 10.0, 20.0, 50.0, 100.0, 200.0)) -> DelayMarginResult:
+                 curve_rtts_ms: tuple[float, ...] = (0.0, 10.0, 20.0, 50.0, 100.0, 200.0),
+                 ) -> DelayMarginResult:
     """Screen every round trip of 0..``max_rtt_ms`` with :func:`unstable_roots`, confirm the
     first unstable one with :func:`spectral_radius` (stepping back while the tick before is
     unstable too), and evaluate ρ at ``curve_rtts_ms`` (those up to ``max_rtt_ms``)."""

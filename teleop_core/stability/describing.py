@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from teleop_core._types import ArrayLike
 from teleop_core._validate import as_array
 from teleop_core.stability._common import _positive, _vector
 
@@ -20,7 +21,8 @@ __all__ = [
 ]
 
 
-def preload_describing_function(amplitude, preload, threshold: float = 0.0):
+def preload_describing_function(amplitude: ArrayLike, preload: float, threshold: float = 0.0,
+                                ) -> np.ndarray:
     """Describing function of the preload part of the PLF (the ``± preload · s(u)`` term).
 
     With ``threshold = 0`` it is an ideal relay of height P: ``n(A) = 4 P / (π A)``. With the
@@ -39,12 +41,13 @@ def preload_describing_function(amplitude, preload, threshold: float = 0.0):
     return np.where(A > d, outside, P / d)
 
 
-def plf_describing_function(amplitude, preload, threshold: float = 0.0):
+def plf_describing_function(amplitude: ArrayLike, preload: float, threshold: float = 0.0,
+                            ) -> np.ndarray:
     """Describing function of the whole PLF, ``u + preload · s(u)``: ``1 + n_preload(A)``."""
     return 1.0 + preload_describing_function(amplitude, preload, threshold)
 
 
-def coulomb_describing_function(velocity_amplitude, coulomb):
+def coulomb_describing_function(velocity_amplitude: ArrayLike, coulomb: float) -> np.ndarray:
     """Coulomb friction ``F_c sign(θ̇)`` as an equivalent viscous gain: ``4 F_c / (π A_v)``,
     A_v the velocity amplitude (A ω for θ = A sin ωt). Stiction is not seen by a single
     sinusoid except through this Coulomb level; the gain is real and positive."""
@@ -82,7 +85,7 @@ class _JointLoop:
     coulomb: float
     threshold: float
 
-    def n_plf(self, A: np.ndarray, w) -> np.ndarray:
+    def n_plf(self, A: np.ndarray, w: np.ndarray | float) -> np.ndarray:
         return plf_describing_function(
             A * np.hypot(self.kp, self.kv * w), self.preload, self.threshold
         )
@@ -102,7 +105,8 @@ class _JointLoop:
 
 
 def limit_cycle_check(
-    Kp, Kv, KT, J_L, K_vf, preload, *, coulomb=0.0, threshold=0.0, amplitudes_rad=None
+    Kp: float, Kv: float, KT: float, J_L: float, K_vf: float, preload: float, *,
+    coulomb: float = 0.0, threshold: float = 0.0, amplitudes_rad: ArrayLike | None = None,
 ) -> LimitCycleResult:
     """Describing-function test for a limit cycle of one master joint with the PLF (Fig. 5).
 

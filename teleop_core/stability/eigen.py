@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from teleop_core._types import FloatArray
 from teleop_core._validate import as_array
 from teleop_core.stability._common import _gain, _positive
 
 __all__ = ["linearised_slave", "mean_eigenvalue"]
 
 
-def linearised_slave(M_s, J_s, K_ps, K_vs, k_damp: float) -> np.ndarray:
+def linearised_slave(M_s: FloatArray, J_s: FloatArray, K_ps: FloatArray, K_vs: FloatArray,
+                     k_damp: float) -> np.ndarray:
     """The 2n×2n first-order form of eq. (34), state ``[δq_s; δq̇_s]``:
 
     ``[[0, I], [−M⁻¹ Jᵀ K_ps J, −M⁻¹ (Jᵀ K_vs J + k_damp I)]]``
@@ -22,7 +24,7 @@ def linearised_slave(M_s, J_s, K_ps, K_vs, k_damp: float) -> np.ndarray:
     return np.vstack([top, bottom])
 
 
-def mean_eigenvalue(M_s, J_s, K_vs, k_damp: float) -> float:
+def mean_eigenvalue(M_s: FloatArray, J_s: FloatArray, K_vs: FloatArray, k_damp: float) -> float:
     """σ of eq. (35): ``−trace(M_s⁻¹ J_sᵀ K_vs J_s + k_damp M_s⁻¹) / (2n)``.
 
     The mean of the 2n eigenvalues of :func:`linearised_slave` (the trace of that matrix over
@@ -32,7 +34,9 @@ def mean_eigenvalue(M_s, J_s, K_vs, k_damp: float) -> float:
     return -float(np.trace(np.linalg.solve(M, D))) / (2 * M.shape[0])
 
 
-def _slave_terms(M_s, J_s, K_vs, k_damp, K_ps):
+def _slave_terms(M_s: FloatArray, J_s: FloatArray, K_vs: FloatArray, k_damp: float,
+                 K_ps: FloatArray | None,
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
     J = np.asarray(J_s, dtype=np.float64)
     if J.ndim != 2:
         raise ValueError(f"J_s: expected a 2-D (k, n) array, got shape {J.shape}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import astuple, dataclass
 
+from teleop_core._types import FloatArray
 from teleop_core._validate import as_array
 from teleop_core.stability._common import _gain, _positive, _quad, _vector
 
@@ -27,7 +28,8 @@ class LyapunovTerms:
         return float(sum(astuple(self)))
 
 
-def _optional_term(e_name: str, e, k_name: str, K) -> float:
+def _optional_term(e_name: str, e: FloatArray | None, k_name: str,
+                   K: FloatArray | None) -> float:
     if e is None and K is None:
         return 0.0
     if e is None or K is None:
@@ -37,8 +39,11 @@ def _optional_term(e_name: str, e, k_name: str, K) -> float:
 
 
 def lyapunov(
-    qd_m, M_m, qd_s, M_s, e, K_p1, alpha: float = 1.0, *, e_hand=None, K_p2=None,
-    e_elb=None, K_pselb=None, e_env=None, K_psext=None,
+    qd_m: FloatArray, M_m: FloatArray, qd_s: FloatArray, M_s: FloatArray, e: FloatArray,
+    K_p1: FloatArray, alpha: float = 1.0, *,
+    e_hand: FloatArray | None = None, K_p2: FloatArray | None = None,
+    e_elb: FloatArray | None = None, K_pselb: FloatArray | None = None,
+    e_env: FloatArray | None = None, K_psext: FloatArray | None = None,
 ) -> LyapunovTerms:  # fmt: skip
     """L of eq. (46) with the environment term of eq. (60), from the current states:
 
@@ -67,8 +72,9 @@ def lyapunov(
 
 
 def lyapunov_rate(
-    e_dot, K_vm, qd_s, k_damp: float, alpha: float = 1.0, *, xd_m=None, K_vhand=None,
-    xd_s=None, K_vsext=None,
+    e_dot: FloatArray, K_vm: FloatArray, qd_s: FloatArray, k_damp: float, alpha: float = 1.0,
+    *, xd_m: FloatArray | None = None, K_vhand: FloatArray | None = None,
+    xd_s: FloatArray | None = None, K_vsext: FloatArray | None = None,
 ) -> float:  # fmt: skip
     """dL/dt predicted by eqs. (59) and (63) (≤ 0: the dissipation of the closed loop):
 

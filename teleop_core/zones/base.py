@@ -22,29 +22,33 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
+from teleop_core._types import ArrayLike, FloatArray
 from teleop_core._validate import as_array
 
 __all__ = ["Vec3", "Zone", "as_vec3", "as_xyz"]
 
 #: Three floats: a point or a vector in the common frame.
 Vec3 = tuple[float, float, float]
+#: A point or vector given to the per-tick (unchecked) zone functions: an array or 3 floats.
+Point = FloatArray | Sequence[float]
 
 #: A normal shorter than this (before normalisation) is rejected as zero.
 MIN_NORMAL_NORM = 1e-9
 
 
-def as_vec3(name: str, value) -> Vec3:
+def as_vec3(name: str, value: ArrayLike) -> Vec3:
     """Checked: ``value`` as three finite floats; ``ValueError`` naming ``name`` otherwise."""
     a = as_array(name, value, (3,))
     return (float(a[0]), float(a[1]), float(a[2]))
 
 
-def as_positive_vec3(name: str, value) -> Vec3:
+def as_positive_vec3(name: str, value: ArrayLike) -> Vec3:
     """Checked: three finite floats, each > 0."""
     v = as_vec3(name, value)
     if min(v) <= 0.0:
@@ -52,7 +56,7 @@ def as_positive_vec3(name: str, value) -> Vec3:
     return v
 
 
-def as_positive(name: str, value) -> float:
+def as_positive(name: str, value: float) -> float:
     """Checked: one finite float > 0."""
     try:
         x = float(value)
@@ -63,7 +67,7 @@ def as_positive(name: str, value) -> float:
     return x
 
 
-def as_unit_vec3(name: str, value) -> Vec3:
+def as_unit_vec3(name: str, value: ArrayLike) -> Vec3:
     """Checked: a non-zero finite 3-vector, returned normalised."""
     x, y, z = as_vec3(name, value)
     norm = math.hypot(x, y, z)
@@ -87,7 +91,7 @@ def norm_and_unit(x: float, y: float, z: float) -> tuple[float, float, float, fl
     return norm, x / norm, y / norm, z / norm
 
 
-def as_xyz(p) -> Vec3 | list[float]:
+def as_xyz(p: Point) -> Sequence[float]:
     """Unchecked, for the per-tick path: the three coordinates of ``p`` as Python floats."""
     return p.tolist() if isinstance(p, np.ndarray) else p
 
@@ -113,18 +117,18 @@ class Zone(ABC):
     def describe(self) -> dict:
         """Plain-data geometry (lists of floats) for a dashboard; always has ``"kind"``."""
 
-    def signed_distance(self, p) -> float:
+    def signed_distance(self, p: Point) -> float:
         """Signed distance of ``p`` in metres: negative inside, positive outside."""
         x, y, z = as_xyz(p)
         return self.distance_normal(x, y, z)[0]
 
-    def outward_normal(self, p) -> np.ndarray:
+    def outward_normal(self, p: Point) -> np.ndarray:
         """Unit gradient of :meth:`signed_distance` (a fixed subgradient where it has none)."""
         x, y, z = as_xyz(p)
         _, nx, ny, nz = self.distance_normal(x, y, z)
         return np.array([nx, ny, nz])
 
-    def project_out(self, p, margin: float) -> np.ndarray:
+    def project_out(self, p: Point, margin: float) -> np.ndarray:
         """The point closest to ``p`` with ``d ≥ margin`` (``p`` moved along the normal).
 
         Exact for every convex zone: outside, moving along ``n`` keeps the closest point of

@@ -75,7 +75,7 @@ class BoxConfig(_ZoneModel):
 
     def to_zone(self) -> Box:
         R = rpy_to_matrix(np.radians(self.rotation_rpy_deg))
-        return Box(self.center_m, self.half_extents_m, R)
+        return Box(self.center_m, self.half_extents_m, R)  # type: ignore[arg-type]  # rows of R: Box.__post_init__
 
 
 class SphereConfig(_ZoneModel):

@@ -16,6 +16,7 @@ Rows must be unit normals. Subsets of (nearly) parallel planes are skipped: |S| 
 from __future__ import annotations
 
 import itertools
+from typing import cast
 
 from teleop_core.zones.base import Vec3
 
@@ -52,7 +53,7 @@ def _step(r: list[float], rows: list[Row], subset: tuple[int, ...]) -> tuple[Vec
         if det < _MIN_GRAM:
             return None
         li, lj = (r[i] - g * r[j]) / det, (r[j] - g * r[i]) / det
-        step = tuple(li * a[k] + lj * c[k] for k in range(3))
+        step = cast(Vec3, tuple(li * a[k] + lj * c[k] for k in range(3)))
         return step, li >= 0.0 and lj >= 0.0
     i, j, k = subset
     a1, a2, a3 = rows[i][0], rows[j][0], rows[k][0]
@@ -61,7 +62,7 @@ def _step(r: list[float], rows: list[Row], subset: tuple[int, ...]) -> tuple[Vec
     if abs(det) < _MIN_DET:
         return None
     ri, rj, rk = r[i] / det, r[j] / det, r[k] / det
-    step = tuple(ri * c1[m] + rj * c2[m] + rk * c3[m] for m in range(3))
+    step = cast(Vec3, tuple(ri * c1[m] + rj * c2[m] + rk * c3[m] for m in range(3)))
     lams = (_dot(c1, step) / det, _dot(c2, step) / det, _dot(c3, step) / det)
     return step, min(lams) >= 0.0
 

@@ -29,10 +29,11 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 
+from teleop_core._types import FloatArray
 from teleop_core.zones.base import Vec3, Zone
 from teleop_core.zones.min_norm import Row, min_norm_point
 
@@ -44,11 +45,11 @@ FEASIBLE_TOL_M = 1e-10
 SLACK_M = 1e-12
 #: Upper bound on the polishing QPs of step 3.
 POLISH_STEPS = 3
-_LATTICE = tuple(
+_LATTICE: tuple[Vec3, ...] = cast("tuple[Vec3, ...]", tuple(
     tuple(c / math.sqrt(i * i + j * j + k * k) for c in (i, j, k))
     for i, j, k in itertools.product((-1, 0, 1), repeat=3)
     if (i, j, k) != (0, 0, 0)
-)
+))
 
 Eval = tuple[float, float, float, float]
 
@@ -76,7 +77,8 @@ def _feasible(evals: list[Eval], margin: float) -> bool:
     return min(e[0] for e in evals) >= margin - FEASIBLE_TOL_M
 
 
-def _linearised(zones, margin, p: Vec3, evals, tried: list[Vec3]):
+def _linearised(zones: tuple[Zone, ...], margin: float, p: Vec3, evals: list[Eval],
+                tried: list[Vec3]) -> tuple[Vec3 | None, int]:
     """Step 1: sequential linearisation from ``p``: ``(feasible point or None, models used)``."""
     rows: dict[int, Row] = {}
     x = p
@@ -94,7 +96,7 @@ def _linearised(zones, margin, p: Vec3, evals, tried: list[Vec3]):
     return None, len(rows)
 
 
-def _escape_length(zones, margin, origin: Vec3, u: Vec3) -> float:
+def _escape_length(zones: tuple[Zone, ...], margin: float, origin: Vec3, u: Vec3) -> float:
     """First ``t ≥ 0`` outside every zone's :meth:`Zone.ray_interval` (``inf``: none)."""
     intervals = [zone.ray_interval(origin, u, margin) for zone in zones]
     intervals = [(t0, t1) for t0, t1 in intervals if t0 < t1]
@@ -108,9 +110,9 @@ def _escape_length(zones, margin, origin: Vec3, u: Vec3) -> float:
     return math.inf
 
 
-def _ray(zones, margin, p: Vec3, evals) -> Vec3 | None:
+def _ray(zones: tuple[Zone, ...], margin: float, p: Vec3, evals: list[Eval]) -> Vec3 | None:
     """Step 2: the shortest straight escape along the zones' normals and the lattice."""
-    normals = [e[1:] for e in evals if e[0] < margin]
+    normals: list[Vec3] = [e[1:] for e in evals if e[0] < margin]
     best_t, best_u = math.inf, None
     for u in normals + list(_LATTICE):
         t = _escape_length(zones, margin, p, u)
@@ -118,11 +120,11 @@ def _ray(zones, margin, p: Vec3, evals) -> Vec3 | None:
             best_t, best_u = t, u
     if best_u is None:
         return None
-    y = tuple(pi + best_t * ui for pi, ui in zip(p, best_u, strict=True))
+    y = cast(Vec3, tuple(pi + best_t * ui for pi, ui in zip(p, best_u, strict=True)))
     return y if _feasible(_evaluate(zones, y), margin) else None
 
 
-def _polish(zones, margin, p: Vec3, x: Vec3) -> Vec3:
+def _polish(zones: tuple[Zone, ...], margin: float, p: Vec3, x: Vec3) -> Vec3:
     """Step 3: re-solve with every zone linearised at the feasible ``x``; keep improvements."""
     for _ in range(POLISH_STEPS):
         y = min_norm_point(p, [_model(x, e, margin) for e in _evaluate(zones, x)])
@@ -135,7 +137,8 @@ def _polish(zones, margin, p: Vec3, x: Vec3) -> Vec3:
     return x
 
 
-def _best_effort(zones, margin, p: Vec3, evals, tried: list[Vec3]) -> Vec3:
+def _best_effort(zones: tuple[Zone, ...], margin: float, p: Vec3, evals: list[Eval],
+                 tried: list[Vec3]) -> Vec3:
     """The candidate with the least penetration (then the nearest to ``p``)."""
     candidates = [p, *tried]
     candidates += [
@@ -150,12 +153,12 @@ def _best_effort(zones, margin, p: Vec3, evals, tried: list[Vec3]) -> Vec3:
     return min(candidates, key=badness)
 
 
-def project(zones: tuple[Zone, ...], margin: float, p) -> Projection:
+def project(zones: tuple[Zone, ...], margin: float, p: FloatArray) -> Projection:
     """Move ``p`` out of every zone's margin band (see the module docstring for the steps).
 
     Unchecked: ``p`` is a float64 array of shape (3,), returned as is when not moved.
     """
-    xs = tuple(p.tolist()) if isinstance(p, np.ndarray) else tuple(map(float, p))
+    xs = cast(Vec3, tuple(p.tolist()) if isinstance(p, np.ndarray) else tuple(map(float, p)))
     evals = _evaluate(zones, xs)
     if not zones or _feasible(evals, margin):
         return Projection(p, False, True, "none")

@@ -31,13 +31,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from teleop_core._types import FloatArray
 from teleop_core.zones import projection
-from teleop_core.zones.base import Zone, as_xyz
+from teleop_core.zones.base import Point, Zone, as_xyz
 
 __all__ = ["ZoneSet"]
 
 
-def _non_negative(name: str, value) -> float:
+def _non_negative(name: str, value: float) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError) as exc:
@@ -72,7 +73,7 @@ class ZoneSet:
         for name in ("margin_m", "stiffness_n_per_m", "damping_n_s_per_m"):
             object.__setattr__(self, name, _non_negative(name, getattr(self, name)))
 
-    def distance(self, p) -> tuple[float, int]:
+    def distance(self, p: Point) -> tuple[float, int]:
         """``(d_min, index)``: the smallest signed distance and its zone (``(inf, -1)`` if none)."""
         x, y, z = as_xyz(p)
         best, index = math.inf, -1
@@ -82,11 +83,11 @@ class ZoneSet:
                 best, index = d, i
         return best, index
 
-    def penetration(self, p) -> float:
+    def penetration(self, p: Point) -> float:
         """``max(0, margin − d_min)``: how deep ``p`` is inside the nearest band (metres)."""
         return max(0.0, self.margin_m - self.distance(p)[0])
 
-    def potential_energy(self, p) -> float:
+    def potential_energy(self, p: Point) -> float:
         """``U(p) = Σ ½ k (margin − d_i)²`` over the bands containing ``p`` (joules)."""
         x, y, z = as_xyz(p)
         m, total = self.margin_m, 0.0
@@ -96,7 +97,7 @@ class ZoneSet:
                 total += s * s
         return 0.5 * self.stiffness_n_per_m * total
 
-    def potential_force(self, p, v) -> np.ndarray:
+    def potential_force(self, p: Point, v: Point) -> np.ndarray:
         """Repelling force (N, common frame) at ``p`` moving with velocity ``v`` (m/s).
 
         ``Σ k (margin − d) n − b min(v·n, 0) n`` over the bands containing ``p``; zero outside
@@ -116,7 +117,7 @@ class ZoneSet:
                 fz += mag * nz
         return np.array([fx, fy, fz])
 
-    def project(self, p) -> tuple[np.ndarray, bool]:
+    def project(self, p: FloatArray) -> tuple[np.ndarray, bool]:
         """``(p', moved)``: a point at ``d ≥ margin`` from every zone, closest or near-closest
         to ``p``; ``p`` itself (the same object, ``moved`` False) when already outside every
         band. See :func:`teleop_core.zones.projection.project` for the bounded steps; when the
@@ -125,7 +126,7 @@ class ZoneSet:
         result = projection.project(self.zones, self.margin_m, p)
         return result.point, result.moved
 
-    def project_full(self, p) -> projection.Projection:
+    def project_full(self, p: FloatArray) -> projection.Projection:
         """:meth:`project` with the ``feasible`` flag and the method that produced the point."""
         return projection.project(self.zones, self.margin_m, p)
 
