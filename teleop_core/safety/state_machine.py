@@ -87,7 +87,7 @@ class SafetyMachine:
         self._fresh_run = 0
         self._confirmed, self._resumed = False, False
         self._kept = False  # master: this FADE may resume on the mapping the slave engaged on
-        self._seg_kind: str | None = None
+        self._seg_kind: str | None  # set on the next line
         self._seg_gain, self._seg_kind, self._seg_n = 0.0, None, 0  # FADE: the gain's piece
         self._estop = False
 
