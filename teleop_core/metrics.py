@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from teleop_core.euler_params import relative_batch
 from teleop_core.kinematics.chain import ChainModel
 from teleop_core.messages import SafetyState
 
@@ -56,17 +57,17 @@ def engaged_mask(a: Mapping[str, np.ndarray]) -> np.ndarray:
 
 
 def orientation_errors(eps_m: np.ndarray, eps_s: np.ndarray) -> np.ndarray:
-    """|δε̂| (eq. 15) per row; invariant under q ≡ −q of either argument."""
-    vm, wm, vs, ws = eps_m[:, :3], eps_m[:, 3:], eps_s[:, :3], eps_s[:, 3:]
-    d = wm * vs - ws * vm - np.cross(vm, vs)
-    return np.linalg.norm(d, axis=1)
+    """|δε̂| (eq. 15, :func:`teleop_core.euler_params.relative_batch`) per row; invariant
+    under q ≡ −q of either argument."""
+    return np.linalg.norm(relative_batch(eps_m, eps_s)[:, :3], axis=1)
 
 
 def _rms(x: np.ndarray) -> float | None:
     return None if x.size == 0 else float(np.sqrt(np.mean(x * x)))
 
 
-def _force_reflection(a, phase, ctx: MetricsContext) -> float | None:
+def _force_reflection(a: Mapping[str, np.ndarray], phase: np.ndarray,
+                      ctx: MetricsContext) -> float | None:
     hold = np.nonzero(phase == "hold")[0]
     if hold.size < 2:
         return None
@@ -79,7 +80,7 @@ def _force_reflection(a, phase, ctx: MetricsContext) -> float | None:
     return float(np.linalg.norm(f_hand + f_contact) / norm * 100.0)
 
 
-def _elbow_rms(a, mask, ctx: MetricsContext) -> float | None:
+def _elbow_rms(a: Mapping[str, np.ndarray], mask: np.ndarray, ctx: MetricsContext) -> float | None:
     axes = ctx.elbow_gain > 0.0
     if not axes.any() or not mask.any():
         return None
