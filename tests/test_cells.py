@@ -12,8 +12,8 @@ import uuid
 
 import pytest
 
+from services.bench import cells as cells_bench
 from services.config import load_config
-from services.deploy import cells_bench
 from services.deploy.cells import cell_names, run_cells
 from services.deploy.collect import telemetry_pattern
 from services.deploy.topology import LOCKSTEP_OVERRIDES, for_cell

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import struct
 import zlib
@@ -553,11 +552,9 @@ def test_documented_offsets_read_a_peer_pose_like_a_third_party_would():
 
 
 def test_codec_benchmark_runs():
-    """The benchmark script stays importable and runnable (its timings are not asserted)."""
-    path = _PROTOCOL_MD.parents[1] / "benchmarks" / "bench_codec.py"
-    spec = importlib.util.spec_from_file_location("bench_codec", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    """The codec benchmark (``teleop bench --only codec``) runs (its timings are not asserted)."""
+    from services.bench import codec as bench
+
     results = bench.run(quick=True)
     assert set(results) == {*bench.sample_messages(), "hot_pair"}
     pair = results["hot_pair"]

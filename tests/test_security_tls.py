@@ -166,7 +166,7 @@ def test_write_dictionary_format_and_mode(tmp_path: Path) -> None:
 
 
 def test_bench_smoke() -> None:
-    from services.security.bench import MODES, run
+    from services.bench.security import MODES, run
 
     results = run(opens=2, pings=20)
     assert set(results) == set(MODES)

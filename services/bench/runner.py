@@ -1,7 +1,9 @@
 """``run_all``: run the selected benchmarks and gather their entries with the machine's.
 
 Groups run in a fixed order (cheap first; ``zenoh`` before ``e2e``, whose target is derived
-from the raw Zenoh round trip of the same run). ``only`` names groups or entries
+from the raw Zenoh round trip of the same run; the realtime runs of whole cells last).
+Each group is one module of this package with a ``bench(quick, context)`` function; to add
+one, register it in :data:`GROUPS` with the entries it returns. ``only`` names groups or entries
 (``"tick"`` or ``"tick_slave"``: an entry selects its whole group). A group that raises is
 reported as an entry with ``"error"`` and ``met: false``; the others still run.
 """
@@ -12,7 +14,20 @@ import time
 import traceback
 from collections.abc import Callable
 
-from services.bench import codec, e2e, floor, realtime, reference, tick, zenoh_raw
+from services.bench import (
+    cells,
+    codec,
+    e2e,
+    floor,
+    realtime,
+    recorder,
+    recorder_loops,
+    reference,
+    security,
+    sim,
+    tick,
+    zenoh_raw,
+)
 from services.bench.result import machine_info
 
 __all__ = ["ENTRIES", "GROUPS", "resolve", "run_all"]
@@ -22,11 +37,16 @@ GROUPS: dict[str, tuple[Callable[[bool, dict], dict[str, dict]], tuple[str, ...]
     "tick": (tick.bench, ("tick_master", "tick_slave")),
     "reference": (reference.bench, ("reference_loop",)),
     "codec": (codec.bench, ("codec",)),
+    "sim": (sim.bench, ("sim_site_ticks",)),
     "zenoh": (zenoh_raw.bench, ("zenoh_raw_rtt",)),
     "e2e": (e2e.bench, ("e2e_network_hop", "e2e_slave_compute")),
+    "security": (security.bench, ("security_session_open", "security_rtt_overhead")),
+    "recorder": (recorder.bench, ("recorder_log_rows", "recorder_throughput")),
     "floor": (floor.bench, ("transport_floor_cores",)),
     "realtime": (realtime.bench, ("realtime_period_error", "realtime_deadline_misses",
                                    "realtime_cell_cpu_cores", "realtime_pose_to_torque")),
+    "recorder_loops": (recorder_loops.bench, ("recorder_loop_p99_ratio",)),
+    "cells": (cells.bench, ("cells_cpu_per_tick", "cells_router_cpu")),
 }
 ENTRIES = {name: group for group, (_, names) in GROUPS.items() for name in names}
 

@@ -4,6 +4,6 @@ hosts in network namespaces, telemetry collection, several cells through one rou
 Modules: :mod:`~services.deploy.topology` (configs), :mod:`~services.deploy.launch`
 (processes), :mod:`~services.deploy.collect` (records from telemetry),
 :mod:`~services.deploy.netns` (namespaced test hosts), :mod:`~services.deploy.twosites`
-(two sites and a router host), :mod:`~services.deploy.cells` (many cells, one router),
-:mod:`~services.deploy.cells_bench` (its benchmark). See docs/deployment.md.
+(two sites and a router host), :mod:`~services.deploy.cells` (many cells, one router; its
+benchmark is ``teleop bench --only cells``). See docs/deployment.md.
 """

@@ -1,17 +1,22 @@
-"""What TLS, mTLS and access control cost: session open time and round trip through a router.
-
-    /work/venv/bin/python -m services.security.bench [--opens 20] [--pings 1000] [--json]
+"""What TLS, mTLS and access control cost, ``teleop bench --only security``.
 
 For each of ``tcp`` (no security), ``tls`` (mTLS) and ``tls+acl`` (mTLS and the default cell
 policy) a router and two clients run in this process on loopback: ``master`` puts on
 ``master/pose``, ``slave`` echoes it on ``slave/pose``, and the master times the echo
-(back-to-back, one in flight). Figures vary by 2x with the load of this 2-core machine.
+(back-to-back, one in flight), after timing ``opens`` session opens (20; quick: 5) and
+``pings`` round trips of 64 B (1000; quick: 200).
+
+- ``security_session_open``: session open p50 with mTLS and the ACL; target ≤ 10 ms (a
+  session opens once per process start);
+- ``security_rtt_overhead``: RTT p50 with mTLS and the ACL over RTT p50 on plain TCP;
+  target ≤ 1.25 (per message, security adds next to nothing).
+
+Figures vary by 2x with the load of the 2-core machine. Formerly
+``python -m services.security.bench``.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import statistics
 import tempfile
 import threading
@@ -19,6 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from services.bench.result import entry
 from services.security.certs import init_certs
 from services.security.defaults import default_policy
 from services.security.tls import router_config, secure_client_config
@@ -26,7 +32,11 @@ from services.transport import Transport, ZenohConfig
 from services.transport.config import validate_endpoint
 from services.transport.ports import free_port
 
+__all__ = ["MODES", "OPEN_TARGET_MS", "RTT_RATIO_TARGET", "bench", "run"]
+
 MODES = ("tcp", "tls", "tls+acl")
+OPEN_TARGET_MS = 10.0
+RTT_RATIO_TARGET = 1.25
 
 
 def _configs(mode: str, certs: Path, prefix: str) -> tuple[ZenohConfig, Any]:
@@ -92,21 +102,22 @@ def run(opens: int = 20, pings: int = 1000) -> dict[str, Any]:
     return results
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--opens", type=int, default=20)
-    parser.add_argument("--pings", type=int, default=1000)
-    parser.add_argument("--json", action="store_true")
-    args = parser.parse_args()
-    results = run(args.opens, args.pings)
-    if args.json:
-        print(json.dumps(results, indent=2))
-        return
-    print(f"{'mode':<8} {'open p50':>9} {'open p99':>9} {'rtt p50':>9} {'rtt p99':>9}  (ms)")
-    for mode, item in results.items():
-        o, r = item["open"], item["rtt"]
-        print(f"{mode:<8} {o['p50_ms']:>9} {o['p99_ms']:>9} {r['p50_ms']:>9} {r['p99_ms']:>9}")
-
-
-if __name__ == "__main__":
-    main()
+def bench(quick: bool, context: dict) -> dict[str, dict]:
+    """``{"security_session_open", "security_rtt_overhead"}`` for :func:`services.bench.run_all`."""
+    opens, pings = (5, 200) if quick else (20, 1000)
+    res = run(opens, pings)
+    figures: dict[str, float | int] = {"opens": opens, "pings": pings}
+    for mode, item in res.items():
+        for what in ("open", "rtt"):
+            for key, value in item[what].items():
+                figures[f"{mode}_{what}_{key}"] = float(value)
+    figures["tls+acl_over_tcp_rtt_p50"] = (figures["tls+acl_rtt_p50_ms"]
+                                           / figures["tcp_rtt_p50_ms"])
+    command = "teleop bench --only security"
+    note = "router and two clients in this process on loopback; 64 B echo, one in flight"
+    return {
+        "security_session_open": entry(figures, "tls+acl_open_p50_ms", OPEN_TARGET_MS, "ms",
+                                       command, note=note),
+        "security_rtt_overhead": entry(dict(figures), "tls+acl_over_tcp_rtt_p50",
+                                       RTT_RATIO_TARGET, "×", command, note=note),
+    }

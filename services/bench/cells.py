@@ -1,12 +1,11 @@
-"""Benchmark: N cells through one router on this machine, realtime clock.
-
-``python -m services.deploy.cells_bench [--quick] [--json] [--cells 1 2 4 8] [--rate HZ]``
+"""N cells through one router on this machine, realtime clock: ``teleop bench --only cells``.
 
 For each N the cells run the free-space scenario in realtime at ``rate_hz`` (default
 ``1000 / N``: the same total tick rate for every N), for ``seconds`` of run time. The sites'
 control period follows the rate (the config requires it), so a slower rate also means more
 physics substeps per tick and a coarser control loop (at 125 Hz the slave's torques saturate:
-the gains are tuned for 1 kHz; this measures cost, not control quality). Reported:
+the gains are tuned for 1 kHz; this measures cost, not control quality). Per point
+(:func:`run_point`):
 
 * the hardware loops' period p99 and period-error p99 (µs; the hw loops are the paced ones)
   and their deadline misses (a period longer than 1.5 × the nominal one), from the loops'
@@ -16,29 +15,33 @@ the gains are tuned for 1 kHz; this measures cost, not control quality). Reporte
   so that start-up (imports, URDF loading) is not counted;
 * ``cpu_per_tick_us``: CPU microseconds a cell spends per tick (cost vs rate).
 
-``run(quick) -> dict`` returns ``{"points": [...], "machine": ...}``; ``--quick`` runs N = 1, 2
-for a short time. Never run in the test suite except as a tiny smoke run.
+Entries: ``cells_cpu_per_tick`` (the mean over the points of a cell's CPU per tick; target
+≤ 700 µs, the 0.7 core of ``realtime_cell_cpu_cores`` at 1 kHz) and ``cells_router_cpu``
+(the router's CPU at the dearest point; target ≤ 0.2 core). Quick: N = 1, 2 for 2 s each;
+full: N = 1, 2, 4, 8 for 6 s. Other sweeps from Python: ``run(cells=..., total_hz=500)``
+and :func:`table` (a Markdown table). Formerly ``python -m services.deploy.cells_bench``.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import sys
 import time
 import uuid
 
 import numpy as np
 
+from services.bench.result import entry
 from services.config import load_config
 from services.deploy.cells import run_cells
 from services.deploy.collect import SERVICES_OF_CELL
 
-__all__ = ["cpu_seconds", "main", "run", "run_point"]
+__all__ = ["CPU_PER_TICK_TARGET_US", "ROUTER_TARGET_CORES", "bench", "cpu_seconds", "run",
+           "run_point", "table"]
 
 TICKS_HZ = os.sysconf("SC_CLK_TCK")
 MARGIN_TICKS = 200
+CPU_PER_TICK_TARGET_US = 700.0
+ROUTER_TARGET_CORES = 0.2
 
 
 def cpu_seconds(pid: int) -> float | None:
@@ -155,20 +158,30 @@ def table(result: dict) -> str:
     return "\n".join([head, rule, *rows])
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m services.deploy.cells_bench")
-    parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--json", action="store_true")
-    parser.add_argument("--cells", type=int, nargs="+", default=None)
-    parser.add_argument("--rate", type=float, default=None, help="Hz for every N")
-    parser.add_argument("--total", type=float, default=1000.0,
-                        help="without --rate: each N runs at TOTAL / N Hz (default 1000)")
-    parser.add_argument("--seconds", type=float, default=None)
-    args = parser.parse_args(argv)
-    result = run(args.quick, args.cells, args.rate, args.seconds, args.total)
-    print(json.dumps(result, indent=1) if args.json else table(result))
-    return 0
+def _mean(points: list[dict], key: str) -> float:
+    values = [p[key] for p in points if p[key] is not None]
+    return float(np.mean(values)) if values else float("nan")
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def bench(quick: bool, context: dict) -> dict[str, dict]:
+    """``{"cells_cpu_per_tick", "cells_router_cpu"}`` for :func:`services.bench.run_all`."""
+    result = run(quick)
+    machine = result["machine"]
+    figures: dict[str, float | int | bool | None] = {"load_before": machine["load_before"],
+                                                     "load_after": machine["load_after"]}
+    for p in result["points"]:
+        tag = f"n{p['n_cells']}_{p['rate_hz']:.0f}hz"
+        for key, _, _ in COLUMNS[2:]:
+            figures[f"{tag}.{key}"] = p[key]
+    routers = [p["router_cpu_cores"] for p in result["points"]
+               if p["router_cpu_cores"] is not None]
+    figures["mean_cpu_per_tick_us"] = _mean(result["points"], "cpu_per_tick_us")
+    figures["max_router_cpu_cores"] = float(max(routers)) if routers else float("nan")
+    command = "teleop bench --only cells"
+    note = "N cells, free_space in realtime at 1000/N Hz each, all clients of one router"
+    return {
+        "cells_cpu_per_tick": entry(figures, "mean_cpu_per_tick_us", CPU_PER_TICK_TARGET_US,
+                                    "µs", command, note=note),
+        "cells_router_cpu": entry(dict(figures), "max_router_cpu_cores", ROUTER_TARGET_CORES,
+                                  "cores", command, note=note),
+    }
