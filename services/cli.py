@@ -386,11 +386,12 @@ def bench(
     quick: Annotated[bool, typer.Option("--quick", help="Shorter runs (1-2 min).")] = False,
     json_path: Annotated[Path | None, typer.Option("--json", help="Write the results.")] = None,
     only: Annotated[list[str] | None, typer.Option("--only", help="A group or entry.")] = None,
+    repeat: Annotated[int, typer.Option("--repeat", help="Runs; medians and ranges.")] = 1,
 ) -> None:
-    """Run the benchmarks (tick, reference, codec, zenoh, e2e, realtime) against targets."""
+    """Run the benchmarks against their targets (the groups: docs/performance.md)."""
     from services.bench.cli import bench_command
 
-    raise typer.Exit(bench_command(quick=quick, json_path=json_path, only=only))
+    raise typer.Exit(bench_command(quick=quick, json_path=json_path, only=only, repeat=repeat))
 
 
 @app.command()

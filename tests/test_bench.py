@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
 import json
 import math
 import os
-from pathlib import Path
 
 import pytest
 
@@ -17,7 +16,6 @@ from services.bench.realtime import cpu_figures, loop_figures
 from services.bench.result import entry, percentiles_us
 
 ENTRY_KEYS = {"figures", "figure", "target", "unit", "kind", "ratio", "met", "command"}
-REPO = Path(__file__).resolve().parents[1]
 
 
 def _check_entry(name: str, e: dict, quick: bool) -> None:
@@ -146,9 +144,34 @@ def test_procstat_reports_this_process_main_thread():
     assert cores["total"] >= 0 and sampler.wall_s > 0
 
 
-@pytest.mark.parametrize("script", ["bench_codec.py", "bench_zenoh_raw.py"])
-def test_benchmark_wrappers_import(script):
-    spec = importlib.util.spec_from_file_location(script[:-3], REPO / "benchmarks" / script)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    assert callable(module.run)
+@pytest.mark.parametrize("group", sorted(runner.GROUPS))
+def test_every_group_is_a_module_of_the_one_door(group):
+    """Each ``--only`` group is a module of services.bench with its ``bench`` function (the
+    codec and zenoh ones keep ``run`` for other tools)."""
+    fn, names = runner.GROUPS[group]
+    module = importlib.import_module(fn.__module__)
+    assert module.__name__.startswith("services.bench.") and module.bench is fn
+    assert names and all(runner.ENTRIES[n] == group for n in names)
+    if group in ("codec", "zenoh"):
+        assert callable(module.run)
+
+
+def test_repeat_prints_medians_and_writes_every_run(monkeypatch, tmp_path, capsys):
+    values = iter([40.0, 60.0, 50.0])
+
+    def varying_group(quick, context):
+        return {"fake": entry({"median_us": next(values), "ok": True}, "median_us", 55.0,
+                              "µs", "x")}
+
+    monkeypatch.setattr(runner, "GROUPS", {"fake": (varying_group, ("fake",))})
+    monkeypatch.setattr(runner, "ENTRIES", {"fake": "fake"})
+    path = tmp_path / "out.json"
+    assert bench_command(json_path=path, repeat=3) == 0
+    data = json.loads(path.read_text())
+    assert len(data["runs"]) == 3
+    stats = data["summary"]["fake"]
+    assert stats["median_us"] == {"median": 50.0, "min": 40.0, "max": 60.0}
+    assert "ok" not in stats  # booleans are not averaged
+    assert stats["_met"]["runs_met"] == 2
+    assert "met in 2/3 runs" in capsys.readouterr().out
+    assert bench_command(repeat=0) == 2

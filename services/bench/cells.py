@@ -10,9 +10,13 @@ the gains are tuned for 1 kHz; this measures cost, not control quality). Per poi
 * the hardware loops' period p99 and period-error p99 (µs; the hw loops are the paced ones)
   and their deadline misses (a period longer than 1.5 × the nominal one), from the loops'
   own statistics (``finals[service]["loop"]``);
-* CPU per cell (cores: CPU seconds of the cell's four processes per wall second) and of the
-  router, sampled from ``/proc/<pid>/stat`` between tick 200 and 200 ticks before the end,
-  so that start-up (imports, URDF loading) is not counted;
+* CPU per cell (cores: the sum over the cell's four services of each loop's own
+  ``loop_cpu_s / loop_wall_s``, all threads, first tick to the end, so that start-up
+  (imports, URDF loading) is not counted) and of the router (``/proc/<pid>/stat`` from the
+  loops' tick 200 to the first cell process's exit). Until 2026-12-22 the cells' CPU was
+  sampled between two telemetry marks, tick 200 and 200 before the end; telemetry arrives
+  up to a second behind the loops here, so in 2 s runs the second mark fell after the loops
+  had ended (0.01-0.04 core per cell);
 * ``cpu_per_tick_us``: CPU microseconds a cell spends per tick (cost vs rate).
 
 Entries: ``cells_cpu_per_tick`` (the mean over the points of a cell's CPU per tick; target
@@ -54,29 +58,30 @@ def cpu_seconds(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / TICKS_HZ
 
 
-class _CpuWindow:
-    """CPU of every process between two progress marks of the cells' telemetry."""
+class _RouterWindow:
+    """The router's CPU from the loops' tick ``MARGIN_TICKS`` (as the cells' telemetry reports
+    it) until the first process of a cell exits, i.e. while the loops run."""
 
-    def __init__(self, n_ticks: int) -> None:
-        self.n_ticks = n_ticks
-        self.cpu: dict[str, float] = {}
-        self.wall_s = 0.0
+    def __init__(self) -> None:
+        self.cores: float | None = None
 
     def __call__(self, procs, collectors) -> None:
-        start, stop = MARGIN_TICKS, self.n_ticks - MARGIN_TICKS
-        if stop <= start:
-            return
         for col in collectors.values():
-            if not col.wait_progress("slave-hw", start, 120):
+            if not col.wait_progress("slave-hw", MARGIN_TICKS, 120):
                 return
-        t0, c0 = time.monotonic(), {k: cpu_seconds(p.pid) for k, p in procs.items()}
-        for col in collectors.values():
-            if not col.wait_progress("slave-hw", stop, 600):
-                return
-        t1, c1 = time.monotonic(), {k: cpu_seconds(p.pid) for k, p in procs.items()}
-        self.wall_s = t1 - t0
-        self.cpu = {k: (c1[k] - c0[k]) / self.wall_s for k in procs
-                    if c0[k] is not None and c1[k] is not None}
+        router = procs["router"].pid
+        t0, c0 = time.monotonic(), cpu_seconds(router)
+        first = next(p for k, p in procs.items() if k != "router")
+        first.popen.wait()
+        t1, c1 = time.monotonic(), cpu_seconds(router)
+        if c0 is not None and c1 is not None and t1 > t0:
+            self.cores = (c1 - c0) / (t1 - t0)
+
+
+def _loop_cores(finals: dict, service: str) -> float | None:
+    """A service's CPU over its loop (all threads, first tick to the end): cores."""
+    wall, cpu = _loop(finals, service, "loop_wall_s"), _loop(finals, service, "loop_cpu_s")
+    return cpu / wall if wall and cpu is not None else None
 
 
 def _loop(finals: dict, service: str, key: str):
@@ -93,18 +98,21 @@ def run_point(n_cells: int, rate_hz: float, seconds: float = 5.0) -> dict:
         "master_site.physics.control_period_s": period,
         "slave_site.physics.control_period_s": period,
     })
-    window = _CpuWindow(ticks)
+    window = _RouterWindow()
     result = run_cells(cfg, n_cells, monitor=window)
+    cpu = {f"{name}/{s}": v for name, c in result.cells.items() for s in SERVICES_OF_CELL
+           if (v := _loop_cores(c.finals, s)) is not None}
+    complete = len(cpu) == n_cells * len(SERVICES_OF_CELL)
     hw = [(c.finals, s) for c in result.cells.values() for s in ("master-hw", "slave-hw")]
     p99 = [v for f, s in hw if (v := _loop(f, s, "period_p99_us")) is not None]
     err = [v for f, s in hw if (v := _loop(f, s, "period_error_p99_us")) is not None]
     misses = sum(_loop(f, s, "deadline_misses") or 0 for f, s in hw)
     loops = sum(_loop(f, s, "ticks") or 0 for f, s in hw)
-    per_cell = [sum(v for k, v in window.cpu.items() if k.startswith(f"{name}/"))
+    per_cell = [sum(v for k, v in cpu.items() if k.startswith(f"{name}/"))
                 for name in result.cells]
-    cpu_cell = float(np.mean(per_cell)) if window.cpu else None
-    by_service = {s: float(np.mean([v for k, v in window.cpu.items() if k.endswith(f"/{s}")]))
-                  for s in SERVICES_OF_CELL} if window.cpu else {}
+    cpu_cell = float(np.mean(per_cell)) if complete else None
+    by_service = {s: float(np.mean([v for k, v in cpu.items() if k.endswith(f"/{s}")]))
+                  for s in SERVICES_OF_CELL} if complete else {}
     # Ticks every service reported (a realtime controller skips ticks it cannot keep up with).
     done = [min(c.coverage.values()) for c in result.cells.values() if c.coverage]
     return {
@@ -118,8 +126,9 @@ def run_point(n_cells: int, rate_hz: float, seconds: float = 5.0) -> dict:
         "hw_period_error_p99_us": max(err) if err else None,
         "deadline_miss_pct": 100.0 * misses / loops if loops else None,
         "cpu_per_cell_cores": cpu_cell,
-        "router_cpu_cores": window.cpu.get("router"),
-        "total_cpu_cores": sum(window.cpu.values()) if window.cpu else None,
+        "router_cpu_cores": window.cores,
+        "total_cpu_cores": (sum(cpu.values()) + window.cores
+                            if complete and window.cores is not None else None),
         "cpu_per_tick_us": cpu_cell / rate_hz * 1e6 if cpu_cell is not None else None,
         "cpu_by_service_cores": by_service,
         "wall_s": result.wall_s,

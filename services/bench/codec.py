@@ -2,8 +2,7 @@
 
 Target (docs/protocol.md): encode + decode of a PeerPose and of a 7-dof JointState take
 <= 20 µs median together (so each message alone is well under 20 µs). ``teleop bench
---only codec``, ``python benchmarks/bench_codec.py [--quick]``, or :func:`run`, which returns
-the figures as a dict.
+--only codec``, or :func:`run`, which returns the figures as a dict.
 
 Each sample times a batch of calls with ``time.perf_counter_ns`` and divides by the batch
 size (a single call is too short to time alone); the median is over samples.
@@ -31,7 +30,7 @@ from teleop_core.messages import (
     encode,
 )
 
-__all__ = ["HOT_PAIR", "TARGET_US", "bench", "main", "median_us", "run", "sample_messages"]
+__all__ = ["HOT_PAIR", "TARGET_US", "bench", "median_us", "run", "sample_messages"]
 
 TARGET_US = 20.0
 HOT_PAIR = ("PeerPose", "JointState7")
@@ -138,23 +137,3 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
         note="median of batches; PeerPose + JointState7 encode+decode together",
     )}
 
-
-def main(quick: bool = False) -> None:
-    results = run(quick=quick)
-    print(
-        f"{'message':<16}{'bytes':>6}{'encode µs':>11}{'decode µs':>11}{'total µs':>10}"
-        f"{'construct µs':>14}"
-    )
-    for name, row in results.items():
-        if name == "hot_pair":
-            continue
-        print(
-            f"{name:<16}{row['bytes']:>6}{row['encode_us']:>11.2f}"
-            f"{row['decode_us']:>11.2f}{row['total_us']:>10.2f}{row['construct_us']:>14.2f}"
-        )
-    pair = results["hot_pair"]
-    verdict = "OK" if pair["ratio_to_target"] <= 1.0 else "OVER TARGET"
-    print(
-        f"PeerPose + JointState7 encode+decode: {pair['total_us']:.2f} µs median "
-        f"(target {TARGET_US:.0f} µs, ratio {pair['ratio_to_target']:.2f}) {verdict}"
-    )

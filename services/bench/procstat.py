@@ -1,5 +1,5 @@
 """CPU time of processes and of their threads, from ``/proc`` (Linux), for the realtime
-investigation scripts in ``benchmarks/rt_*.py``.
+benchmark (``realtime``).
 
 Thread names are the kernel's ``comm`` (Zenoh's runtime names its threads ``app-0``,
 ``net-0``, ``rx-0``, ``tx-0``, ``acc-0``, ...; Python's main thread is the interpreter name).

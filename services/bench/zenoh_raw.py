@@ -16,9 +16,9 @@ For the paced series it also reports the pinging process's CPU per round trip
 processes with ``services.transport.config.SINGLE_WORKER_RUNTIME`` (``ZENOH_RUNTIME``),
 ``--runtime zenoh_default`` with Zenoh's own pools; without the flag the environment decides.
 
-Usage: ``teleop bench --only zenoh``, or
-``/work/venv/bin/python benchmarks/bench_zenoh_raw.py [--quick] [--json] [--runtime R]``
-(a thin wrapper of this module; the echo peer is ``python -m services.bench.zenoh_raw --echo ...``).
+Usage: ``teleop bench --only zenoh``; to compare Zenoh's thread pools (the measurement behind
+``transport.runtime``), ``python -m services.bench.zenoh_raw [--quick] [--json] [--runtime R]``,
+which is also the echo peer (``--echo ...``): the runtime is chosen once per process.
 ``run(quick)`` returns a dict of figures (microseconds) for use by other tools.
 """
 
