@@ -11,9 +11,7 @@ Ctrl-C or as soon as one of them fails.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
-import sys
 import tempfile
 import threading
 import time
@@ -21,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from services.deploy import launch
 from services.nodes import build
 from services.procs import SERVICES
 from services.records import Records
@@ -85,24 +84,12 @@ def _service_config(config, hub: str) -> dict:
                              ).model_dump(mode="json")
 
 
-def _pump(name: str, stream, sink: list[str], echo: Callable[[str], None] | None) -> None:
-    for line in iter(stream.readline, ""):
-        line = line.rstrip("\n")
-        sink.append(line)
-        if echo is not None:
-            echo(f"[{name}] {line}")
-
-
 def _spawn(name: str, path: Path, logs, echo) -> subprocess.Popen:
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "services.run", name, "--config", str(path)],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
-    )
-    logs[name] = []
-    threading.Thread(target=_pump, args=(name, proc.stdout, logs[name], echo),
-                     daemon=True).start()
-    return proc
+    """``python -m services.run NAME --config PATH`` through :func:`services.deploy.launch.spawn`
+    (output piped into ``logs[name]``, echoed with the name, ``PYTHONUNBUFFERED``)."""
+    proc = launch.spawn(name, launch.service_argv(name, path), echo=echo)
+    logs[name] = proc.lines
+    return proc.popen
 
 
 def run_cell(

@@ -4,6 +4,9 @@ Every process is ``[*prefix_cmd, python, -m, ...]``: with an empty prefix it run
 ``("ip", "netns", "exec", NS)`` it runs on the namespace's "host" (``ip netns exec`` execs the
 command, so the child's pid is the Python process itself and signals reach it directly).
 Output (stdout and stderr) is kept per process and can be echoed with a name prefix.
+:func:`spawn` is the one way a service process is started: the deployments here, and
+``services.orchestrator.run_cell`` (``teleop demo``/``up``, the tests) with
+:func:`service_argv`.
 """
 
 from __future__ import annotations
