@@ -383,7 +383,7 @@ _mount_extensions()
 
 @app.command()
 def bench(
-    quick: Annotated[bool, typer.Option("--quick", help="Shorter runs (1-2 min).")] = False,
+    quick: Annotated[bool, typer.Option("--quick", help="Shorter runs (~4 min).")] = False,
     json_path: Annotated[Path | None, typer.Option("--json", help="Write the results.")] = None,
     only: Annotated[list[str] | None, typer.Option("--only", help="A group or entry.")] = None,
     repeat: Annotated[int, typer.Option("--repeat", help="Runs; medians and ranges.")] = 1,

@@ -1,12 +1,15 @@
 """``teleop bench``: performance figures of the stack against their targets.
 
-:func:`run_all` runs the benchmarks (``quick`` for a ~1-2 minute pass, ``only`` to select
-groups or entries) and returns ``{"machine": {...}, "run": {...}, "benchmarks": {name:
-{"figures", "figure", "target", "unit", "kind", "ratio", "met", "command"}}}``;
-:func:`print_table` prints it. Groups: ``tick`` (controller compute), ``reference`` (the
-one-process loop), ``codec``, ``zenoh`` (raw round trip), ``e2e`` (master pose → slave
-torque through the stack), ``realtime`` (loop jitter of the four processes). See
-docs/performance.md.
+The one door to every benchmark of the project. :func:`run_all` runs them (``quick`` for a
+~4 minute pass, ``only`` to select groups or entries) and returns ``{"machine": {...},
+"run": {...}, "benchmarks": {name: {"figures", "figure", "target", "unit", "kind", "ratio",
+"met", "command"}}}``; :func:`print_table` prints it. Groups (one module each, registered
+in :data:`services.bench.runner.GROUPS`): ``tick`` (controller compute), ``reference``
+(the one-process loop), ``codec``, ``sim`` (the simulated arms' ticks), ``zenoh`` (raw
+round trip), ``e2e`` (master pose → slave torque through the stack), ``security`` (TLS and
+ACL), ``recorder`` (the .rrd sink), ``floor`` (the transport alone), ``realtime`` (loop
+jitter of the four processes), ``recorder_loops`` (the loops with and without the
+recorder), ``cells`` (N cells through one router). See docs/performance.md.
 
 Imports are deferred so that the benchmark's helper processes (``python -m
 services.bench.zenoh_raw --echo``, ``python -m services.bench.e2e_peer``) load only what

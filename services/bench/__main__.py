@@ -12,7 +12,7 @@ from services.bench.cli import bench_command
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m services.bench",
                                      description="Performance figures against their targets.")
-    parser.add_argument("--quick", action="store_true", help="a ~1-2 minute pass")
+    parser.add_argument("--quick", action="store_true", help="shorter runs (~4 min)")
     parser.add_argument("--json", dest="json_path", help="write the results here")
     parser.add_argument("--only", action="append", help="group or entry (repeatable, or a,b)")
     parser.add_argument("--repeat", type=int, default=1, help="runs; prints medians and ranges")
