@@ -25,7 +25,6 @@ import numpy as np
 from services.config import load_config
 from services.local import run_reference
 from services.nodes import build
-from services.records import passivity_row
 from services.telemetry import LOOP_FIELD, TelemetryWriter, phase_code
 from services.wire import StreamPublisher, joint_state_msg, pose_msg, torque_msg
 from teleop_core.messages import (
@@ -37,6 +36,7 @@ from teleop_core.messages import (
     encode,
     receive,
 )
+from teleop_records.records import passivity_row
 
 
 class _NoPub:

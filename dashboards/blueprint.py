@@ -9,9 +9,9 @@ contact force, safety states, both sides' joint torques, loop timing — and one
 for the rest (orientation angle, hand and contact force components, gains, Lyapunov value,
 peer sample age, the text log of transitions, rejections and recorder events). Every
 view's name says its unit (and frame); every series is named and coloured
-(:mod:`services.recorder.series`); the time axis is ``sim_time`` in seconds.
+(:mod:`dashboards.recorder.series`); the time axis is ``sim_time`` in seconds.
 
-Entity paths come from :mod:`services.recorder.paths`; the blueprint is sent inside the
+Entity paths come from :mod:`dashboards.recorder.paths`; the blueprint is sent inside the
 recording by ``RerunSink(..., blueprint=teleop_blueprint())``.
 """
 
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import rerun.blueprint as rrb
 
-from services.recorder import paths
+from dashboards.recorder import paths
 
 __all__ = [
     "contact_force_view",

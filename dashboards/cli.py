@@ -51,7 +51,7 @@ def report_command(
 ) -> None:
     """Summary metrics and plots computed from a recording; writes PNGs, report.md/.html."""
     from dashboards.report import report
-    from services.summary import THRESHOLDS
+    from teleop_records.summary import THRESHOLDS
 
     if out_dir is None:
         out_dir = (path if path.is_dir() else path.parent) / "report"

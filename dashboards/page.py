@@ -7,7 +7,7 @@ import base64
 import html
 from pathlib import Path
 
-from services.summary import THRESHOLDS, format_value
+from teleop_records.summary import THRESHOLDS, format_value
 
 __all__ = ["write_pages"]
 

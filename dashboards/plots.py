@@ -18,9 +18,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from services.recorder.series import XYZ_COLOURS
-from services.records import Records
+from dashboards.recorder.series import XYZ_COLOURS
 from teleop_core.metrics import engaged_mask, orientation_errors
+from teleop_records.records import Records
 
 __all__ = ["plot_forces", "plot_loop_timing", "plot_lyapunov", "plot_orientation_error",
            "plot_tracking_error"]

@@ -1,10 +1,10 @@
 """Read a teleop recording (.rrd) back into the run's records: the inverse of
-:class:`services.recorder.RerunSink`.
+:class:`dashboards.recorder.sink.RerunSink`.
 
 The per-tick fields come back through Rerun's dataframe API (``rerun.chunk.RrdReader`` →
 ``ChunkStore.reader(index="tick")``, a DataFusion DataFrame, Rerun 0.41): one row per tick,
 float64 as logged, so :func:`teleop_core.metrics.compute_metrics` and
-``services.summary.build_summary`` give the same numbers from the file as from memory, bit
+``teleop_records.summary.build_summary`` give the same numbers from the file as from memory, bit
 for bit. Event streams (transitions, rejections, gaps) are read from the chunks themselves,
 which keep every row even when several share a tick.
 """
@@ -23,9 +23,9 @@ import pyarrow as pa
 import pyarrow.compute as pc
 from rerun.chunk import ChunkStore, RrdReader
 
-from services.recorder import paths
-from services.recorder.sinks import rerun_executable
-from services.records import Records, Transition, record_fields
+from dashboards.recorder import paths
+from dashboards.recorder.sinks import rerun_executable
+from teleop_records.records import Records, Transition, record_fields
 
 __all__ = ["Recording", "check_rrd_header", "load_recording", "records_from_table",
            "verify_rrd"]

@@ -13,10 +13,11 @@ from pathlib import Path
 import numpy as np
 
 from dashboards.blueprint import teleop_blueprint
-from services.recorder import RerunSink, SinkConfig
-from services.records import Records
+from dashboards.recorder.sink import RerunSink
 from sim_hw.kraft_urdf import kraft_urdf_path
 from teleop_core.metrics import engaged_mask
+from teleop_records.records import Records
+from teleop_records.sink_config import SinkConfig
 
 __all__ = ["APPLICATION_ID", "RecordStats", "lyapunov_indices", "open_sink", "record_records",
            "record_reference"]
@@ -68,7 +69,7 @@ def record_records(
     for name, ns in (compute_ns or {}).items():
         sink.log_loop_stats(name, ticks[:len(ns)], compute_ns=ns)
     if config is not None and lyapunov_stride > 0 and rec.n:
-        from services.summary import lyapunov_series
+        from teleop_records.summary import lyapunov_series
 
         idx = lyapunov_indices(rec, lyapunov_stride)
         if idx.size:

@@ -3,7 +3,7 @@ open a recording in the native viewer or serve it on the local web viewer.
 
 The report reads the .rrd back (:mod:`dashboards.readback`), rebuilds the run's
 configuration from ``/run/config``, recomputes the summary with
-``services.summary.build_summary`` (the same function the run printed its summary with, so
+``teleop_records.summary.build_summary`` (the same function the run printed its summary with, so
 the metrics agree), and writes into ``out_dir``: ``summary.json``, PNG plots
 (``tracking_error``, ``forces``, ``orientation_error``, ``loop_timing`` and ``lyapunov``
 when recorded) and ``report.md`` / ``report.html`` embedding them. Their verdict is the one
@@ -25,8 +25,9 @@ import numpy as np
 from dashboards import plots
 from dashboards.page import write_pages
 from dashboards.readback import Recording, check_rrd_header, load_recording
+from dashboards.recorder.sinks import SinkProcesses, rerun_executable
 from dashboards.verdict import find_scenario, verdict
-from services.recorder.sinks import SinkConfig, SinkProcesses, rerun_executable
+from teleop_records.sink_config import SinkConfig
 
 __all__ = ["Report", "find_rrd", "replay", "report"]
 
@@ -59,7 +60,7 @@ def find_rrd(path: str | Path) -> Path:
 
 
 def _loops(recording: Recording) -> dict:
-    from services.summary import loop_stats
+    from teleop_records.summary import loop_stats
 
     out = {}
     for name, series in sorted(recording.loops.items()):
@@ -82,7 +83,7 @@ def report(path_rrd_or_run_dir: str | Path, out_dir: str | Path, config=None,
     ``config`` overrides the configuration stored in the recording. ``scenario`` (a
     scenario result's JSON; default: ``scenario.json`` beside the recording) makes the
     scenario's assertions the verdict (:mod:`dashboards.verdict`)."""
-    from services.summary import build_summary, metrics_context, write_summary
+    from teleop_records.summary import build_summary, metrics_context, write_summary
 
     rrd = find_rrd(path_rrd_or_run_dir)
     out = Path(out_dir)

@@ -1,11 +1,11 @@
 """The one verdict of a run, as the report shows it.
 
 * A **scenario run** (``teleop scenario run``): its assertions, nothing else. The demo's
-  acceptance bounds (``services.summary.THRESHOLDS``) were set for the undisturbed demo and
+  acceptance bounds (``teleop_records.summary.THRESHOLDS``) were set for the undisturbed demo and
   mean nothing under a blackout or a 500 ms delay, so the report shows them as n/a; the
   command's PASSED/FAILED and the report's verdict are the same.
 * Any other run (``teleop demo``, ``teleop sim``, a recording): the demo bounds, which
-  ``teleop demo`` and ``teleop sim`` exit non-zero on (``services.summary.check_thresholds``).
+  ``teleop demo`` and ``teleop sim`` exit non-zero on (``teleop_records.summary.check_thresholds``).
 
 A scenario result is ``ScenarioResult.as_json()`` (``services/scenario/runner.py``); the
 scenario command writes it beside the recording as :data:`SCENARIO_JSON`, where
@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from services.summary import check_thresholds
+from teleop_records.summary import check_thresholds
 
 __all__ = ["SCENARIO_JSON", "assertion_verdict", "find_scenario", "verdict"]
 

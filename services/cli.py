@@ -117,7 +117,7 @@ def sim(
     """
     from services.display import print_summary
     from services.local import run_reference
-    from services.summary import build_summary, check_thresholds, loop_stats, write_summary
+    from teleop_records.summary import build_summary, check_thresholds, loop_stats, write_summary
 
     cfg = _load(
         config,
@@ -159,7 +159,7 @@ def _with_recording(cfg, record: Path | None, viewer: str | None, default_dir: b
     import time
     import uuid
 
-    from services.recorder.cells import other_cells_problem
+    from services.procs.recorder_cells import other_cells_problem
 
     problem = other_cells_problem(cfg)
     if problem is not None:
@@ -186,7 +186,7 @@ def _networked(cfg, summary_json: Path | None, echo_logs: bool) -> None:
 
     from services.display import print_summary
     from services.orchestrator import run_cell
-    from services.summary import build_summary, check_thresholds, write_summary
+    from teleop_records.summary import build_summary, check_thresholds, write_summary
 
     echo = typer.echo if echo_logs else None
     with Progress(transient=True) as progress:

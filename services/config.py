@@ -35,7 +35,6 @@ from services import config_bounds
 from services.config_bounds import MAX_RUN_TICKS, MAX_WAIT_S
 from services.deploy.sites import SitesConfig
 from services.faults import Impairment
-from services.recorder.sink_config import SinkConfig
 from services.transport import ZenohConfig
 from services.transport.keys import validate_chunks
 from sim_hw.master_site import MasterSiteConfig
@@ -43,6 +42,7 @@ from sim_hw.slave_site import SlaveSiteConfig
 from teleop_core.control.config import ControlConfig
 from teleop_core.mapping import MappingConfig
 from teleop_core.safety.state_machine import SafetyConfig
+from teleop_records.sink_config import SinkConfig
 
 __all__ = ["OFF", "CellConfig", "ConfigError", "RecorderConfig", "RunConfig", "load_config",
            "parse_sets",
@@ -198,9 +198,9 @@ class RecorderConfig(BaseModel):
     #: (a second direct consumer cost the controllers 40-70 % more missed periods).
     telemetry: Literal["direct", "relay"] = "direct"
     #: The cells one recorder records, each into a recording of its own (id
-    #: ``<recording_id>-<cell>``, file ``<rrd dir>/<cell>/<rrd name>``: services/recorder/
-    #: cells.py). Empty: the config's own ``cell`` alone, id and file as given. At most 16:
-    #: the recorder holds each cell's run in memory (~750 bytes a tick).
+    #: ``<recording_id>-<cell>``, file ``<rrd dir>/<cell>/<rrd name>``: services/procs/
+    #: recorder_cells.py). Empty: the config's own ``cell`` alone, id and file as given. At
+    #: most 16: the recorder holds each cell's run in memory (~750 bytes a tick).
     cells: list[str] = Field(default_factory=list, max_length=16)
 
     @field_validator("cells")

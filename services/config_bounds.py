@@ -1,7 +1,7 @@
 """Bounds of the configuration fields that live in other packages' models, checked over the
 assembled :class:`services.config.CellConfig`.
 
-The section models (``teleop_core``, ``sim_hw``, ``services.faults``, ``services.recorder``)
+The section models (``teleop_core``, ``sim_hw``, ``services.faults``, ``teleop_records``)
 check their own types and signs; what they do not check is done here, once, over the whole
 validated tree:
 
@@ -228,7 +228,7 @@ RULES: list[tuple[str, Bound | Text]] = [
     ("slave_site.tool_tip_length_m", Bound(0.0, 1.0, "m")),
     ("slave_site.tool_tip_radius_m", Bound(0.0, 0.5, "m", lo_open=True)),
     ("slave_site.joint_damping_nm_s_per_rad", _JOINT_DAMP),
-    # recorder (services.recorder.sink_config.SinkConfig)
+    # recorder (teleop_records.sink_config.SinkConfig)
     ("recorder.sinks.bind", _HOST),
     ("recorder.sinks.*_port", Bound(1, 65535, "a TCP port")),
     ("recorder.sinks.memory_limit", Text(r"\d+(\.\d+)?(%|[KMGT]i?B|B)?",

@@ -5,7 +5,7 @@ from __future__ import annotations
 from rich.console import Console
 from rich.table import Table
 
-from services.summary import THRESHOLDS, UNITS, format_value
+from teleop_records.summary import THRESHOLDS, UNITS, format_value
 
 __all__ = ["print_summary"]
 

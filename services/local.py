@@ -20,8 +20,8 @@ from dataclasses import dataclass
 from services.nodes import build
 from services.nodes.pose_schedule import PoseSchedule
 from services.nodes.samples import ControllerOutput, PoseSample
-from services.records import Records, Transition, passivity_row
 from sim_hw.scenarios import Scenario
+from teleop_records.records import Records, Transition, passivity_row
 
 __all__ = ["ReferenceRun", "record_tick", "run_reference"]
 

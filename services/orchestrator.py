@@ -4,7 +4,7 @@ The orchestrator opens its own Zenoh session as the hub the services connect to 
 no router, multicast scouting off; gossip then links the services to each other directly),
 writes each service's effective configuration to a JSON file, starts
 ``python -m services.run NAME --config FILE`` for each, streams their logs with a prefix,
-collects their telemetry into :class:`~services.records.Records`, and stops them all on
+collects their telemetry into :class:`~teleop_records.records.Records`, and stops them all on
 Ctrl-C or as soon as one of them fails.
 """
 
@@ -23,10 +23,10 @@ from pathlib import Path
 
 from services.nodes import build
 from services.procs import SERVICES
-from services.records import Records
 from services.telemetry import RELAY_STREAM, RecordAssembler, decode_batch
 from services.transport import Transport, ZenohConfig
 from services.transport.ports import free_port
+from teleop_records.records import Records
 
 __all__ = ["CellRun", "run_cell"]
 
@@ -122,7 +122,7 @@ def run_cell(
     there, as does ``CellRun.hub``).
     """
     from services.config import ConfigError
-    from services.recorder.cells import other_cells_problem
+    from services.procs.recorder_cells import other_cells_problem
 
     problem = other_cells_problem(config)
     if problem is not None:

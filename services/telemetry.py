@@ -13,7 +13,7 @@ resyncs, lockstep timeouts: what ``teleop status`` shows). Decoding validates ev
 count what does not decode.
 
 The recorder and ``teleop demo`` subscribe to ``<side>/telemetry`` of every service and
-assemble :class:`~services.records.Records` from the batches (:class:`RecordAssembler`).
+assemble :class:`~teleop_records.records.Records` from the batches (:class:`RecordAssembler`).
 """
 
 from __future__ import annotations
@@ -27,11 +27,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from services.records import Records, Transition, record_fields
 from sim_hw.scenarios import PHASES
 from teleop_core.messages import SCHEMA_VERSION, DecodeError
 from teleop_core.messages.layout import HEADER, HEADER_SIZE, MAGIC, TYPE_TELEMETRY
 from teleop_core.messages.wire_header import read_header
+from teleop_records.records import Records, Transition, record_fields
 
 __all__ = [
     "LOOP_FIELD",

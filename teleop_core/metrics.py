@@ -3,7 +3,7 @@
 The same functions serve the one-process reference, the networked demo and the report drawn
 from a Rerun recording, so that "the metrics of the recording equal those the demo printed"
 is a statement about one implementation. Inputs are the record arrays (see
-``services.records.record_fields``) and the phase label of each tick.
+``teleop_records.records.record_fields``) and the phase label of each tick.
 
 * ``position_rms_mm``: RMS of |x_s − x_m| (common frame, same tick) over ``free`` ticks with
   both sides fully engaged.
@@ -16,7 +16,7 @@ is a statement about one implementation. Inputs are the record arrays (see
 * ``elbow_rms_mm``: RMS elbow error in the axes the redundancy term constrains.
 * ``lyapunov_max_increase``: largest rise of L (eq. 46) above its running minimum after the
   operator let go (``release`` ticks), in J; computed by the caller, who has the mass
-  matrices (see ``services.summary``).
+  matrices (see ``teleop_records.summary``).
 Metrics that do not apply to a scenario (no such phase) are ``None``.
 """
 

@@ -44,7 +44,7 @@ def test_the_summary_gives_every_metric_its_unit_and_labels_the_transitions():
     from rich.console import Console
 
     from services.display import print_summary
-    from services.summary import UNITS
+    from teleop_records.summary import UNITS
 
     metrics = dict.fromkeys(UNITS, 1.0)
     summary = {"scenario": "demo", "clock": "sim", "ticks": 3, "metrics": metrics,

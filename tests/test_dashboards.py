@@ -20,8 +20,8 @@ from dashboards.readback import load_recording
 from dashboards.record import record_reference
 from dashboards.report import find_rrd, replay, report
 from services.config import load_config
-from services.summary import build_summary
 from services.transport.ports import free_port
+from teleop_records.summary import build_summary
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -219,7 +219,7 @@ def test_a_scenario_runs_report_takes_its_assertions_as_the_verdict(run_dir, tmp
 
 
 def test_any_other_runs_report_takes_the_demo_bounds_as_the_verdict(run_dir, tmp_path):
-    from services.summary import check_thresholds
+    from teleop_records.summary import check_thresholds
 
     _, _, out = run_dir
     result = report(out, tmp_path / "rep")

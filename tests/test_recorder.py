@@ -14,10 +14,10 @@ from rerun.chunk import RrdReader
 
 from dashboards.readback import load_recording, verify_rrd
 from dashboards.record import APPLICATION_ID, record_reference
+from dashboards.recorder import paths
 from services.config import load_config
-from services.recorder import paths
-from services.summary import build_summary, metrics_context
 from teleop_core.metrics import compute_metrics, engaged_mask
+from teleop_records.summary import build_summary, metrics_context
 
 TICKS = 1500
 

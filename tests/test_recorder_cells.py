@@ -32,7 +32,7 @@ from services.deploy.topology import LOCKSTEP_OVERRIDES
 from services.local import run_reference
 from services.orchestrator import run_cell
 from services.procs.recorder_cell import LiveRows
-from services.recorder.cells import recordings
+from services.procs.recorder_cells import recordings
 from services.telemetry import TelemetryBatch
 
 pytestmark = pytest.mark.timeout(300)

@@ -12,11 +12,13 @@ import pytest
 from rerun.chunk import RrdReader
 
 from dashboards.readback import load_recording
-from services.recorder import RerunSink, SinkConfig, paths
-from services.recorder.sinks import SinkProcesses
-from services.records import Records
+from dashboards.recorder import paths
+from dashboards.recorder.sink import RerunSink
+from dashboards.recorder.sinks import SinkProcesses
 from services.transport.ports import free_port
 from teleop_core.messages import SafetyState
+from teleop_records.records import Records
+from teleop_records.sink_config import SinkConfig
 
 
 def _rows(start: int, n: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -168,8 +170,8 @@ def test_web_server_that_cannot_start_is_reported():
 def test_vectorised_joint_transforms_match_rerun_compute_transform():
     import rerun as rr
 
-    from services.recorder.columns import joint_quaternions
-    from services.recorder.scene import JointSpec
+    from dashboards.recorder.columns import joint_quaternions
+    from dashboards.recorder.scene import JointSpec
     from sim_hw.kraft_urdf import kraft_urdf_path
     from sim_hw.slave_site import SlaveSiteConfig
 

@@ -8,10 +8,10 @@ import uuid
 import pytest
 
 from dashboards.readback import load_recording, verify_rrd
+from dashboards.recorder import paths
 from services.config import load_config
 from services.orchestrator import run_cell
-from services.recorder import paths
-from services.summary import build_summary
+from teleop_records.summary import build_summary
 
 pytestmark = pytest.mark.timeout(300)
 

@@ -12,8 +12,8 @@ import pytest
 
 from services.config import load_config
 from services.local import run_reference
-from services.summary import build_summary
 from services.telemetry import SERVICE_FIELDS, RecordAssembler, TelemetryBatch
+from teleop_records.summary import build_summary
 
 
 @pytest.fixture(scope="module")

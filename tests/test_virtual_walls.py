@@ -61,8 +61,8 @@ def test_the_zones_are_drawn_in_the_recording(tmp_path):
     from rerun.chunk import RrdReader
 
     from dashboards.record import open_sink
-    from services.recorder import paths
-    from services.recorder.sink_config import SinkConfig
+    from dashboards.recorder import paths
+    from teleop_records.sink_config import SinkConfig
 
     zones = dict(ZONES, zones=[*ZONES["zones"],
                                {"kind": "box", "center_m": [0.5, 0.2, 0.3],

@@ -21,11 +21,12 @@ from rerun.chunk import RrdReader
 
 from dashboards.browser import Browser, BrowserError, chromium_executable
 from dashboards.record import APPLICATION_ID, record_reference
+from dashboards.recorder import paths
+from dashboards.recorder.scene import ARM_COLOURS
 from dashboards.report import replay
 from services.config import load_config
-from services.recorder import SinkConfig, paths
-from services.recorder.scene import ARM_COLOURS
 from services.transport.ports import free_port
+from teleop_records.sink_config import SinkConfig
 
 _MISSING = None if chromium_executable() is not None else (
     "chromium is not installed: the web viewer test needs a browser")

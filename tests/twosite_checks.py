@@ -13,9 +13,9 @@ import numpy as np
 
 from services.deploy.collect import Collector
 from services.local import run_reference
-from services.records import Records
-from services.summary import build_summary
 from teleop_core.messages import SafetyState
+from teleop_records.records import Records
+from teleop_records.summary import build_summary
 
 __all__ = ["assert_equals_reference", "assert_outage", "outage"]
 

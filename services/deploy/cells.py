@@ -8,7 +8,7 @@ them; if one did, its messages would be rejected as ``wrong_sender`` and counted
 ``run_cells(config, n)`` starts one router on a free loopback port, the four services of each
 cell as clients of it, and one collector session (in this process) that assembles each
 cell's records from its telemetry. With ``recorder=True`` one recorder process records every
-cell (``recorder.cells``), each into its own recording (services/recorder/cells.py).
+cell (``recorder.cells``), each into its own recording (services/procs/recorder_cells.py).
 """
 
 from __future__ import annotations
@@ -34,9 +34,9 @@ from services.deploy.launch import (
     write_config,
 )
 from services.deploy.topology import client_of, for_cell, router_of
-from services.records import Records
 from services.transport import Transport, ZenohConfig
 from services.transport.ports import free_port
+from teleop_records.records import Records
 
 __all__ = ["CellResult", "CellsRun", "cell_names", "run_cells"]
 

@@ -1,6 +1,6 @@
 """Telemetry collection for deployments: records of a cell from its services' batches.
 
-:class:`Collector` assembles :class:`~services.records.Records` from telemetry payloads (any
+:class:`Collector` assembles :class:`~teleop_records.records.Records` from telemetry payloads (any
 thread may call :meth:`Collector.add`), keeps the newest tick of every service and the state
 transitions as they arrive, and lets a test or a benchmark wait on them.
 
@@ -23,8 +23,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from services.nodes import build
-from services.records import Records
 from services.telemetry import RecordAssembler, decode_batch
+from teleop_records.records import Records
 
 __all__ = ["Collector", "CollectorProcess", "run_ticks", "telemetry_pattern"]
 

@@ -27,9 +27,9 @@ from services.procs.realtime import enter_realtime
 from services.procs.runtime import ServiceRuntime
 from services.procs.site_clock import RealtimeAge
 from services.procs.timing import RESEND_S, LoopStats
-from services.records import passivity_row
 from services.wire import pose_msg, sample_of, torque_msg
 from teleop_core.messages import JointState, JointStateFlags, PeerPose, SiteClock
+from teleop_records.records import passivity_row
 
 __all__ = ["main"]
 

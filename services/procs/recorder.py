@@ -4,7 +4,7 @@ Rerun.
 It is the only process that imports rerun. It records its config's own cell, or each cell
 of ``recorder.cells`` (one process, one Zenoh session, one Rerun recording per cell: its own
 recording id ``<recording_id>-<cell>`` and its own file ``<dir>/<cell>/<name>.rrd``, see
-:mod:`services.recorder.cells`). For each cell (:class:`~services.procs.recorder_cell.
+:mod:`services.procs.recorder_cells`). For each cell (:class:`~services.procs.recorder_cell.
 CellRecorder`) it subscribes to ``<cell>/<side>/telemetry/*``, assembles the services' parts
 of each tick into full rows, and logs every tick that all four services have reported, in
 order, in batches (``send_columns``); transitions, rejection counters, loop statistics and L
@@ -24,8 +24,8 @@ import logging
 import time
 
 from services.procs.recorder_cell import FINAL_WAIT_S, CellRecorder
+from services.procs.recorder_cells import recordings
 from services.procs.runtime import ServiceRuntime
-from services.recorder.cells import recordings
 
 __all__ = ["main"]
 

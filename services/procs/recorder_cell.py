@@ -5,8 +5,8 @@ A :class:`CellRecorder` subscribes to the cell's telemetry (its services' own
 ``<prefix>/<cell>/system/telemetry/relay/all``), watches the cell's presence tokens, holds
 the recorder's presence token in that cell (the loops wait for ``system/recorder`` before
 tick 0 when their config records), and logs into the cell's own
-:class:`~services.recorder.RerunSink` (recording id and file from
-:mod:`services.recorder.cells`). :class:`LiveRows` assembles the batches into full rows and
+:class:`~dashboards.recorder.sink.RerunSink` (recording id and file from
+:mod:`services.procs.recorder_cells`). :class:`LiveRows` assembles the batches into full rows and
 hands every tick that all four services have reported to the sink, in order, in batches.
 
 A batch whose sender id is not ``<cell>/<service>`` is another cell's (or forged): it is
@@ -23,7 +23,7 @@ import numpy as np
 
 from services.nodes import build
 from services.procs import SERVICES, SIDE_OF
-from services.recorder.cells import CellRecording
+from services.procs.recorder_cells import CellRecording
 from services.telemetry import RELAY_STREAM, SERVICE_FIELDS, RecordAssembler, decode_batch
 from services.transport import KeySpace
 from services.transport.presence import PresenceWatcher
@@ -182,7 +182,7 @@ def _finish(sink, live: LiveRows, config) -> None:
                 sink.log_rejection(live.n - 1, service, reason, count)
     if live.logged:
         from dashboards.record import lyapunov_indices
-        from services.summary import lyapunov_series
+        from teleop_records.summary import lyapunov_series
 
         idx = lyapunov_indices(rec, 10)
         if idx.size:

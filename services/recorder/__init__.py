@@ -1,18 +1,5 @@
-"""The Rerun side of the recorder service: :class:`RerunSink` (the only code that logs to
-Rerun), its sinks (:class:`SinkConfig`) and the entity paths of a recording
-(:mod:`services.recorder.paths`, documented in ``docs/recording.md``).
+"""The recorder's benchmarks (``python -m services.recorder.bench``, ``bench_loops``).
 
-``RerunSink`` is imported lazily: processes that only read the configuration never load rerun.
+The recorder process is :mod:`services.procs.recorder`; everything that logs to or reads
+Rerun is in :mod:`dashboards.recorder` and :mod:`dashboards` (docs/architecture.md, "Layers").
 """
-
-from services.recorder.sink_config import SinkConfig
-
-__all__ = ["RerunSink", "SinkConfig"]
-
-
-def __getattr__(name: str):
-    if name == "RerunSink":
-        from services.recorder.sink import RerunSink
-
-        return RerunSink
-    raise AttributeError(name)

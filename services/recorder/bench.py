@@ -28,7 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from services.recorder import RerunSink, SinkConfig
+from dashboards.recorder.sink import RerunSink
+from teleop_records.sink_config import SinkConfig
 
 __all__ = ["Throughput", "main", "throughput", "time_batches"]
 

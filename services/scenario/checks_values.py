@@ -8,7 +8,7 @@ from pydantic import Field, model_validator
 
 from services.scenario.assert_base import AssertionResult, Base, Window
 from services.scenario.signals import QUANTITIES, SOURCES, quantity, statistic
-from services.summary import THRESHOLDS
+from teleop_records.summary import THRESHOLDS
 
 __all__ = ["Metric", "Signal"]
 
@@ -54,7 +54,8 @@ class Signal(Base):
 
 
 class Metric(Base):
-    """A summary metric (``services.summary``) is ≤ ``max`` (default: its THRESHOLDS entry)."""
+    """A summary metric (``teleop_records.summary``) is ≤ ``max`` (default: its THRESHOLDS
+    entry)."""
 
     kind: Literal["metric"] = "metric"
     metric: str

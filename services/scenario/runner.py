@@ -22,7 +22,7 @@ from services.scenario.assertions import AssertionResult
 from services.scenario.context import RunContext
 from services.scenario.figures import figures
 from services.scenario.model import Scenario, load_scenario
-from services.summary import build_summary
+from teleop_records.summary import build_summary
 
 __all__ = ["ScenarioResult", "run_scenario", "write_result"]
 

@@ -3,7 +3,7 @@
 One recording per run: every process of the run opens it with the same application id and
 recording id, so the viewer merges their streams. Rows arrive in batches of ticks
 (:meth:`RerunSink.log_rows`) and are sent with ``send_columns`` on three timelines (``tick``,
-``sim_time``, ``wall_time``), one call per entity (paths in :mod:`services.recorder.paths`).
+``sim_time``, ``wall_time``), one call per entity (paths in :mod:`dashboards.recorder.paths`).
 
 Never blocks its caller: every call copies its inputs and hands the Rerun work to a worker
 thread through a bounded queue; when the queue is full the item is dropped and counted
@@ -23,13 +23,14 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 import rerun as rr
 
-from services.recorder import columns as cols
-from services.recorder import paths
-from services.recorder.rows import RowBatch, validate_rows
-from services.recorder.scene import ArmScene, log_arm, log_environment, log_glyphs
-from services.recorder.series import SERIES, loop_series
-from services.recorder.sinks import SinkConfig, open_sinks
-from services.recorder.zones_scene import log_zones
+from dashboards.recorder import columns as cols
+from dashboards.recorder import paths
+from dashboards.recorder.rows import RowBatch, validate_rows
+from dashboards.recorder.scene import ArmScene, log_arm, log_environment, log_glyphs
+from dashboards.recorder.series import SERIES, loop_series
+from dashboards.recorder.sinks import open_sinks
+from dashboards.recorder.zones_scene import log_zones
+from teleop_records.sink_config import SinkConfig
 
 __all__ = ["RerunSink"]
 

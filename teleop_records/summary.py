@@ -21,7 +21,6 @@ from pathlib import Path
 
 import numpy as np
 
-from services.records import Records
 from sim_hw.gravity import GravityModel
 from sim_hw.kraft_urdf import kraft_urdf_path
 from sim_hw.slave_site import SLAVE_HOME_Q
@@ -29,6 +28,7 @@ from teleop_core.control.pose import relative_and_w
 from teleop_core.kinematics import slave_arm
 from teleop_core.metrics import MetricsContext, compute_metrics
 from teleop_core.stability import lyapunov
+from teleop_records.records import Records
 
 __all__ = [
     "THRESHOLDS",

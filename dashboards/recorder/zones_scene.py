@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
-from services.recorder import paths
+from dashboards.recorder import paths
 
 __all__ = ["log_zones"]
 

@@ -6,7 +6,7 @@ Each arm is loaded with Rerun's URDF support (``rr.urdf.UrdfTree``, the same loa
 transforms on ``/<side>/tf_static``. The root link is attached to the site's space
 (``tf#/master`` or ``tf#/slave``) by a static transform on ``/<side>/mount``; the joints are
 then animated by logging ``Transform3D`` with ``parent_frame``/``child_frame`` set, one entity
-per joint (``/<side>/joints/<joint>``, see :func:`services.recorder.columns.joint_columns`).
+per joint (``/<side>/joints/<joint>``, see :func:`dashboards.recorder.columns.joint_columns`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import rerun as rr
 
-from services.recorder import paths
+from dashboards.recorder import paths
 
 __all__ = ["ARM_COLOURS", "ArmScene", "JointSpec", "log_arm", "log_environment", "log_glyphs",
            "paint_bare_visuals"]

@@ -1,4 +1,4 @@
-"""Columns of one batch of ticks: what :class:`~services.recorder.sink.RerunSink` sends with
+"""Columns of one batch of ticks: what :class:`~dashboards.recorder.sink.RerunSink` sends with
 ``send_columns`` (one call per entity, all rows of the batch at once).
 
 Pure functions of numpy arrays that return ``(entity path, component columns)`` pairs; the
@@ -12,7 +12,7 @@ from collections.abc import Iterator, Mapping
 import numpy as np
 import rerun as rr
 
-from services.recorder import paths
+from dashboards.recorder import paths
 from teleop_core.messages import SafetyState
 from teleop_core.metrics import engaged_mask, orientation_errors
 
@@ -90,7 +90,7 @@ def joint_quaternions(joint, q: np.ndarray) -> np.ndarray:
 
 def joint_columns(side: str, joints, q: np.ndarray) -> Columns:
     """Animated URDF joint transforms (named frames) of one arm: ``joints[i]`` ↔ ``q[:, i]``
-    (``joints`` are :class:`services.recorder.scene.JointSpec`)."""
+    (``joints`` are :class:`dashboards.recorder.scene.JointSpec`)."""
     n = q.shape[0]
     return [
         (paths.joint_path(side, joint.name), rr.Transform3D.columns(

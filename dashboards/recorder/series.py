@@ -7,7 +7,7 @@ blue and the slave's orange where two sides share a plot; joints use a fixed pal
 
 from __future__ import annotations
 
-from services.recorder import paths
+from dashboards.recorder import paths
 
 __all__ = ["JOINT_COLOURS", "LOOP_COLOURS", "SERIES", "XYZ_COLOURS", "loop_series"]
 
@@ -41,7 +41,8 @@ def _quat(side: str) -> tuple[tuple[str, Colour], ...]:
 
 
 def _passivity(side: str) -> tuple[tuple[str, Colour], ...]:
-    """Columns of ``services.records.passivity_row`` (the passivity layer, docs/passivity.md)."""
+    """Columns of ``teleop_records.records.passivity_row`` (the passivity layer,
+    docs/passivity.md)."""
     names = ("E_in (J)", "E_out (J)", "margin E_in,peer − E_out (J)", "damping β", "dissipated (J)")
     return tuple((f"{side} {n}", JOINT_COLOURS[i]) for i, n in enumerate(names))
 

@@ -25,9 +25,9 @@ from pathlib import Path
 
 import rerun as rr
 
-from services.recorder.sink_config import SinkConfig
+from teleop_records.sink_config import SinkConfig
 
-__all__ = ["SinkConfig", "SinkProcesses", "open_sinks", "rerun_executable", "spawn_viewer",
+__all__ = ["SinkProcesses", "open_sinks", "rerun_executable", "spawn_viewer",
            "web_command"]
 
 

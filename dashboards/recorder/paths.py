@@ -1,9 +1,9 @@
 """Entity paths and timelines of a teleop recording (the contract between the writer,
-:class:`services.recorder.sink.RerunSink`, and its readers, ``dashboards/``).
+:class:`dashboards.recorder.sink.RerunSink`, and its readers, ``dashboards/``).
 
 Two spaces, because the two sites have separate worlds: ``/master`` (the master's base frame)
 and ``/slave`` (the slave's base frame, which is also the common frame of the coupling).
-Every per-tick record field (``services.records.record_fields``) is stored losslessly as
+Every per-tick record field (``teleop_records.records.record_fields``) is stored losslessly as
 float64 :class:`rerun.Scalars` under ``/records/<field>`` (a field whose force and torque
 halves differ in meaning is split into two entities, see :data:`FIELD_ENTITIES`);
 ``docs/recording.md`` lists everything.
