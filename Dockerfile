@@ -30,6 +30,7 @@ COPY README.md ./
 COPY teleop_core ./teleop_core
 COPY teleop_kernels ./teleop_kernels
 COPY sim_hw ./sim_hw
+COPY teleop_records ./teleop_records
 COPY services ./services
 COPY dashboards ./dashboards
 # The compiled controller kernels (numba) are built once here, into the image's cache.
