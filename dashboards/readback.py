@@ -25,6 +25,7 @@ from rerun.chunk import ChunkStore, RrdReader
 
 from dashboards.recorder import paths
 from dashboards.recorder.sinks import rerun_executable
+from services.config import CellConfig
 from teleop_records.records import Records, Transition, record_fields
 
 __all__ = ["Recording", "check_rrd_header", "load_recording", "records_from_table",
@@ -52,8 +53,6 @@ class Recording:
         """The run's ``services.config.CellConfig``, if the recording holds it."""
         if self.config_json is None:
             return None
-        from services.config import CellConfig
-
         return CellConfig.model_validate_json(self.config_json)
 
 

@@ -1,14 +1,13 @@
 """Record a finished run (records in memory) into a Rerun recording, batch by batch, exactly
 as the recorder service does live: scene, configuration, rows, transitions, loop timing and
-the Lyapunov value. Used by tests, by ``teleop`` commands that save a run, and by the report
-when it is given a run that has no recording yet.
+the Lyapunov value. Used by the recorder process (:mod:`services.procs.recorder_cell`) and by
+:func:`services.procs.recorder_reference.record_reference` (the one-process reference run).
 """
 
 from __future__ import annotations
 
 import uuid
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -18,9 +17,9 @@ from sim_hw.kraft_urdf import kraft_urdf_path
 from teleop_core.metrics import engaged_mask
 from teleop_records.records import Records
 from teleop_records.sink_config import SinkConfig
+from teleop_records.summary import lyapunov_series
 
-__all__ = ["APPLICATION_ID", "RecordStats", "lyapunov_indices", "open_sink", "record_records",
-           "record_reference"]
+__all__ = ["APPLICATION_ID", "RecordStats", "lyapunov_indices", "open_sink", "record_records"]
 
 APPLICATION_ID = "teleop"
 
@@ -69,8 +68,6 @@ def record_records(
     for name, ns in (compute_ns or {}).items():
         sink.log_loop_stats(name, ticks[:len(ns)], compute_ns=ns)
     if config is not None and lyapunov_stride > 0 and rec.n:
-        from teleop_records.summary import lyapunov_series
-
         idx = lyapunov_indices(rec, lyapunov_stride)
         if idx.size:
             sink.log_lyapunov(ticks[idx], lyapunov_series(rec, config, idx))
@@ -84,22 +81,3 @@ def lyapunov_indices(rec: Records, stride: int = 10) -> np.ndarray:
     engaged = engaged_mask(rec.arrays)
     idx = np.arange(0, rec.n, stride)
     return idx[engaged[idx]]
-
-
-def record_reference(
-    config, rrd_path: str | Path, *, recording_id: str | None = None, batch_ticks: int = 1000,
-):
-    """Run the one-process reference loop of ``config`` and record it into ``rrd_path``.
-    Returns ``(ReferenceRun, RecordStats)``."""
-    from services.local import run_reference
-
-    run = run_reference(config)
-    sink = open_sink(config, SinkConfig(rrd_path=str(rrd_path)), recording_id)
-    try:
-        record_records(sink, run.records, config, batch_ticks=batch_ticks,
-                       compute_ns=run.compute_ns)
-    finally:
-        sink.close()
-    stats = RecordStats(sink.rec.get_recording_id() or "", sink.rows_logged, sink.gaps,
-                        sink.dropped, sink.errors)
-    return run, stats

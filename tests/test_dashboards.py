@@ -17,9 +17,9 @@ from typer.testing import CliRunner
 from dashboards.blueprint import teleop_blueprint
 from dashboards.cli import register
 from dashboards.readback import load_recording
-from dashboards.record import record_reference
 from dashboards.report import find_rrd, replay, report
 from services.config import load_config
+from services.procs.recorder_reference import record_reference
 from services.transport.ports import free_port
 from teleop_records.summary import build_summary
 

@@ -20,11 +20,12 @@ from PIL import Image
 from rerun.chunk import RrdReader
 
 from dashboards.browser import Browser, BrowserError, chromium_executable
-from dashboards.record import APPLICATION_ID, record_reference
+from dashboards.record import APPLICATION_ID
 from dashboards.recorder import paths
 from dashboards.recorder.scene import ARM_COLOURS
 from dashboards.report import replay
 from services.config import load_config
+from services.procs.recorder_reference import record_reference
 from services.transport.ports import free_port
 from teleop_records.sink_config import SinkConfig
 
