@@ -34,10 +34,12 @@ from pydantic import (
 from services import config_bounds
 from services.config_bounds import MAX_RUN_TICKS, MAX_WAIT_S
 from services.deploy.sites import SitesConfig
-from services.faults import Impairment
+from services.faults.impairment import Impairment
+from services.names import EXTRA_SERVICES, SERVICES
 from services.transport import ZenohConfig
 from services.transport.keys import validate_chunks
 from sim_hw.master_site import MasterSiteConfig
+from sim_hw.scenarios import SCENARIOS
 from sim_hw.slave_site import SlaveSiteConfig
 from teleop_core.control.config import ControlConfig
 from teleop_core.mapping import MappingConfig
@@ -141,8 +143,6 @@ class RunConfig(BaseModel):
     @field_validator("scenario")
     @classmethod
     def _known_scenario(cls, value: str) -> str:
-        from sim_hw.scenarios import SCENARIOS
-
         if value not in SCENARIOS:
             raise ValueError(f"unknown operator scenario {value!r}; known: {sorted(SCENARIOS)}")
         return value
@@ -150,8 +150,6 @@ class RunConfig(BaseModel):
     @field_validator("cpu_affinity")
     @classmethod
     def _affinity(cls, value):
-        from services.procs import EXTRA_SERVICES, SERVICES
-
         if value is None or value == "by_site":
             return value
         for name, cpus in value.items():

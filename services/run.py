@@ -13,7 +13,7 @@ import sys
 import traceback
 
 from services.config import ConfigError, load_config
-from services.procs import EXTRA_SERVICES, SERVICES
+from services.names import EXTRA_SERVICES, SERVICES
 
 __all__ = ["main", "run_service"]
 

@@ -186,7 +186,7 @@ def test_the_full_config_has_every_kind_of_impairment():
     """A new kind of impairment (services.faults) belongs in FULL: its fields need bounds."""
     import typing
 
-    from services.faults import Impairment
+    from services.faults.impairment import Impairment
 
     union = typing.get_args(Impairment)[0]
     kinds = {m.model_fields["kind"].default for m in typing.get_args(union)}

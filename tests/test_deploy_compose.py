@@ -30,7 +30,7 @@ from typer.testing import CliRunner
 from services.cli import app
 from services.config import load_config
 from services.deploy.netns import Hosts, netns_unavailable
-from services.procs import EXTRA_SERVICES, SERVICES
+from services.names import EXTRA_SERVICES, SERVICES
 
 ROOT = Path(__file__).resolve().parents[1]
 COMPOSE = ROOT / "compose.yaml"

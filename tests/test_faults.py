@@ -10,20 +10,11 @@ import numpy as np
 import pytest
 
 from services.config import ConfigError, load_config
-from services.faults import (
-    LOST,
-    BurstLoss,
-    Corrupt,
-    Duplicate,
-    Jitter,
-    Loss,
-    RateLimit,
-    StreamPlan,
-    build_channel,
-    expected_injections,
-)
 from services.faults import process as process_faults
-from services.faults.channel import corrupt_payload, framing_bits, header_tick
+from services.faults.channel import LOST, build_channel, corrupt_payload, framing_bits, header_tick
+from services.faults.counts import expected_injections
+from services.faults.models import BurstLoss, Corrupt, Duplicate, Jitter, Loss, RateLimit
+from services.faults.plan import StreamPlan
 from services.faults.rng import draw_key, uniform, uniforms
 from services.procs.runtime import Inbox
 from teleop_core.messages import (

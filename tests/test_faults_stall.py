@@ -10,9 +10,11 @@ from __future__ import annotations
 import pytest
 
 from services.config import ConfigError, load_config
-from services.faults import Stall, StreamPlan, build_channel, expected_injections
 from services.faults import channel as channel_module
-from services.faults.channel import header_tick
+from services.faults.channel import build_channel, header_tick
+from services.faults.counts import expected_injections
+from services.faults.models import Stall
+from services.faults.plan import StreamPlan
 from tests.test_faults import STREAM, Collect, config_with, pose_bytes
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 from transport_fixtures import unique_prefix
 
 from services.config import load_config
-from services.faults import Corrupt
+from services.faults.models import Corrupt
 from services.orchestrator import run_cell
 from services.run import EXIT_STUCK
 

@@ -8,7 +8,7 @@ import re
 import pytest
 from typer.testing import CliRunner
 
-from services.faults import ProcessFault
+from services.faults.process import ProcessFault
 from services.scenario import ScenarioError, library_names, load_scenario
 from services.scenario.assertions import AssertionResult
 from services.scenario.cli import scenario_app

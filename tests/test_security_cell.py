@@ -27,7 +27,7 @@ from transport_fixtures import EVENT_TIMEOUT_S, free_port, unique_prefix
 from dashboards.readback import load_recording
 from services.config import load_config
 from services.local import run_reference
-from services.procs import EXTRA_SERVICES, SERVICES
+from services.names import EXTRA_SERVICES, SERVICES
 from services.security import default_policy, init_certs, tls_endpoint, tls_identity_overrides
 from services.transport import Transport, ZenohConfig
 

@@ -17,8 +17,8 @@ import pytest
 
 from services.config import load_config, with_updates
 from services.deploy.launch import spawn, write_config
+from services.names import EXTRA_SERVICES, SERVICES
 from services.orchestrator import run_cell
-from services.procs import EXTRA_SERVICES, SERVICES
 from services.stopping import STOP_GRACE_S
 from services.transport import Transport
 from services.transport.ports import free_port
@@ -126,7 +126,7 @@ def test_every_service_waiting_for_its_peers_stops_within_the_bound(tmp_path, si
         procs = {n: spawn(n, [sys.executable, "-m", "services.run", n, "--config", str(path)])
                  for n in names}
         try:
-            from services.procs import SIDE_OF
+            from services.names import SIDE_OF
 
             assert presence.wait_for([f"{SIDE_OF[n]}/{n}" for n in names], 90), {
                 n: p.tail() for n, p in procs.items()}

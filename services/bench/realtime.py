@@ -21,7 +21,7 @@ import uuid
 
 from services.bench.result import entry
 from services.config import load_config
-from services.procs import SERVICES
+from services.names import SERVICES
 
 __all__ = [
     "CELL_CPU_TARGET_CORES",

@@ -21,7 +21,7 @@ from pydantic import (
 )
 
 from services.faults.timing import Timed, one_of
-from services.procs import SERVICES
+from services.names import SERVICES
 
 __all__ = [
     "STREAM_KINDS",

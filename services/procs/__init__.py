@@ -1,17 +1,14 @@
-"""The service processes: ``master-hw``, ``master``, ``slave``, ``slave-hw``.
+"""The service processes: ``master-hw``, ``master``, ``slave``, ``slave-hw``, ``recorder``
+(their names: :mod:`services.names`).
 
 Each has a typed ``main(config)``; ``python -m services.run NAME --config FILE`` and
 ``teleop run NAME`` start one. They share :class:`~services.procs.runtime.ServiceRuntime`
 (transport, presence, counters, telemetry, loop timing, stop handling).
 """
 
-SERVICES = ("master-hw", "master", "slave", "slave-hw")
-#: Services that are not part of the control loops.
-EXTRA_SERVICES = ("recorder",)
-SIDE_OF = {
-    "master-hw": "master", "master": "master", "slave": "slave", "slave-hw": "slave",
-    "recorder": "system",
-}
+from services.names import SERVICES
+
+__all__ = ["required_services"]
 
 
 def required_services(config) -> tuple[str, ...]:

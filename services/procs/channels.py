@@ -14,6 +14,6 @@ def channel_for(config, stream: str, receiver: str):
     impairments = getattr(config, "impairments", None)
     if not impairments:
         return None
-    from services.faults import build_channel  # imported only when faults are configured
+    from services.faults.channel import build_channel  # imported only when faults are configured
 
     return build_channel(config, stream, receiver)

@@ -26,7 +26,7 @@ import logging
 import os
 import struct
 
-from services.procs import SIDE_OF
+from services.names import SIDE_OF
 
 __all__ = ["RealtimeHold", "enter_realtime", "loop_priority", "set_affinity", "site_cpus",
            "step_aside", "try_realtime_priority"]

@@ -21,8 +21,8 @@ import threading
 
 import numpy as np
 
+from services.names import SERVICES, SIDE_OF
 from services.nodes import build
-from services.procs import SERVICES, SIDE_OF
 from services.procs.recorder_cells import CellRecording
 from services.telemetry import RELAY_STREAM, SERVICE_FIELDS, RecordAssembler, decode_batch
 from services.transport import KeySpace

@@ -13,7 +13,7 @@ import signal
 import threading
 import time
 
-from services.procs import EXTRA_SERVICES, SERVICES, SIDE_OF
+from services.names import EXTRA_SERVICES, SERVICES, SIDE_OF
 from services.procs.channels import channel_for
 from services.telemetry import TelemetryWriter
 from services.transport import FifoMailbox, LatestMailbox, PolledSubscription, Transport

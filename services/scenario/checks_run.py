@@ -8,9 +8,8 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, NonNegativeInt
 
-from services.faults import expected_injections
-from services.faults.counts import DECODE_REASONS
-from services.procs import SERVICES
+from services.faults.counts import DECODE_REASONS, expected_injections
+from services.names import SERVICES
 from services.scenario.assert_base import AssertionResult, Base
 
 __all__ = ["ProcessesOk", "RecordsComplete", "RejectionsMatch"]

@@ -13,8 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from services.faults import ProcessFault
-from services.faults.process import CLOCK_OF
+from services.faults.process import CLOCK_OF, ProcessFault
 
 __all__ = ["Event", "RunContext"]
 

@@ -46,7 +46,8 @@ from pydantic import (
 )
 
 from services.config import CellConfig, ConfigError, load_config
-from services.faults import Impairment, ProcessFault
+from services.faults.impairment import Impairment
+from services.faults.process import ProcessFault
 from services.scenario.assertions import Assertion
 from sim_hw.scenarios import SCENARIOS
 

@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from services.config import with_updates
-from services.faults import fault_control
+from services.faults.process import fault_control
 from services.scenario.assertions import AssertionResult
 from services.scenario.context import RunContext
 from services.scenario.figures import figures
