@@ -28,6 +28,7 @@ from dashboards.readback import Recording, check_rrd_header, load_recording
 from dashboards.recorder.sinks import SinkProcesses, rerun_executable
 from dashboards.verdict import find_scenario, verdict
 from teleop_records.sink_config import SinkConfig
+from teleop_records.summary import build_summary, loop_stats, metrics_context, write_summary
 
 __all__ = ["Report", "find_rrd", "replay", "report"]
 
@@ -60,8 +61,6 @@ def find_rrd(path: str | Path) -> Path:
 
 
 def _loops(recording: Recording) -> dict:
-    from teleop_records.summary import loop_stats
-
     out = {}
     for name, series in sorted(recording.loops.items()):
         compute = series.get("compute_us", (None, np.zeros(0)))[1] * 1e3
@@ -83,8 +82,6 @@ def report(path_rrd_or_run_dir: str | Path, out_dir: str | Path, config=None,
     ``config`` overrides the configuration stored in the recording. ``scenario`` (a
     scenario result's JSON; default: ``scenario.json`` beside the recording) makes the
     scenario's assertions the verdict (:mod:`dashboards.verdict`)."""
-    from teleop_records.summary import build_summary, metrics_context, write_summary
-
     rrd = find_rrd(path_rrd_or_run_dir)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -11,13 +11,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import rerun as rr
+from rerun.chunk import RrdReader
+
 __all__ = ["stream_file"]
 
 
 def stream_file(file: Path, grpc_url: str) -> None:
-    import rerun as rr
-    from rerun.chunk import RrdReader
-
     try:
         found = RrdReader(file).recordings()
     except Exception:  # a truncated or corrupt file: the viewer shows what it holds

@@ -16,6 +16,9 @@ from __future__ import annotations
 import threading
 import time
 
+from services.button_priority import BUTTON_PRIORITY
+from services.procs.realtime import try_realtime_priority
+from services.transport import Transport
 from services.wire import StreamPublisher
 from teleop_core.messages import DecodeError, EStop, EStopState, decode
 
@@ -67,10 +70,6 @@ def estop_command(config, *, clear: bool, timeout_s: float, reason: str, echo=pr
     The button runs above the cell's loops (services/button_priority.py), at least at
     ``run.realtime_priority`` + 2 where allowed; Zenoh's threads, started after, inherit it.
     """
-    from services.button_priority import BUTTON_PRIORITY
-    from services.procs.realtime import try_realtime_priority
-    from services.transport import Transport
-
     prio = config.run.realtime_priority
     if prio is not None and prio + 2 > BUTTON_PRIORITY:
         try_realtime_priority(min(prio + 2, 99))

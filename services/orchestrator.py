@@ -21,8 +21,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from services.config import ConfigError
 from services.names import SERVICES
 from services.nodes import build
+from services.procs.recorder_cells import other_cells_problem
 from services.telemetry import RELAY_STREAM, RecordAssembler, decode_batch
 from services.transport import Transport, ZenohConfig
 from services.transport.ports import free_port
@@ -121,9 +123,6 @@ def run_cell(
     ``on_start(hub)`` is told the endpoint the services join (``teleop status`` attaches
     there, as does ``CellRun.hub``).
     """
-    from services.config import ConfigError
-    from services.procs.recorder_cells import other_cells_problem
-
     problem = other_cells_problem(config)
     if problem is not None:
         raise ConfigError(f"invalid configuration:\n  {problem}")

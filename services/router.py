@@ -30,6 +30,9 @@ from pathlib import Path
 
 import zenoh
 
+from services.config import ConfigError, load_config, with_updates
+from services.security import default_policy, router_config
+from services.stopping import install
 from services.transport import Transport, ZenohConfig
 
 __all__ = ["cli", "main", "router_zenoh_config"]
@@ -67,8 +70,6 @@ def router_zenoh_config(
     out = ZenohConfig.model_validate({**tr.model_dump(), **update})
     if certs_dir is None:
         return out
-    from services.security import default_policy, router_config
-
     secure = router_config(
         certs_dir,
         out.effective_listen,
@@ -77,8 +78,6 @@ def router_zenoh_config(
         cells=list(cells or [out.cell]),
         extra=out.json5_overrides,
     )
-    from services.config import with_updates
-
     return with_updates(secure, connect=out.connect, cell=out.cell)
 
 
@@ -86,8 +85,6 @@ def _install_signals(stop: threading.Event, name: str):
     """SIGINT/SIGTERM set ``stop`` without a lock in the handler; a second one while
     stopping is ignored and the process exits within the grace (services.stopping). Signal
     handlers can only be set from the main thread (tests: pass ``stop``)."""
-    from services.stopping import install
-
     return install(stop, name=f"router {name}")
 
 
@@ -149,8 +146,6 @@ def _serve(config, name, listen, certs_dir, acl, cells, stop, on_ready) -> int:
 
 def cli(argv: list[str] | None = None) -> int:
     """``python -m services.router --config FILE [--name N] [--listen EP]... [--certs DIR]``."""
-    from services.config import ConfigError, load_config
-
     parser = argparse.ArgumentParser(prog="python -m services.router", description=__doc__
                                      .splitlines()[0])
     parser.add_argument("--config", default=None, help="TOML (or JSON) cell configuration")

@@ -7,6 +7,7 @@ four of these as separate OS processes.
 from __future__ import annotations
 
 import argparse
+import cProfile
 import logging
 import os
 import sys
@@ -14,6 +15,7 @@ import traceback
 
 from services.config import ConfigError, load_config
 from services.names import EXTRA_SERVICES, SERVICES
+from services.procs.runtime import LockstepStuck
 
 __all__ = ["main", "run_service"]
 
@@ -25,8 +27,6 @@ EXIT_STUCK = 3
 def run_service(name: str, config) -> int:
     """Dispatch to the service's typed ``main(config, name)``; a lockstep run that cannot go
     on (``services.procs.runtime.LockstepStuck``) is logged and exits :data:`EXIT_STUCK`."""
-    from services.procs.runtime import LockstepStuck
-
     try:
         return _dispatch(name, config)
     except LockstepStuck as exc:
@@ -63,7 +63,6 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     profile = os.environ.get("TELEOP_PROFILE_DIR")
     if profile:  # developer aid: per-service cProfile dumps
-        import cProfile
 
         with cProfile.Profile() as prof:
             code = run_service(args.name, config)

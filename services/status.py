@@ -20,8 +20,13 @@ from collections import deque
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from rich.console import Console
+from rich.live import Live
+from rich.table import Table
 
+from services.deploy.collect import telemetry_pattern
 from services.telemetry import LOOP_FIELD, TelemetryBatch, decode_batch
+from services.transport import Transport
 from teleop_core.messages import SafetyState
 
 __all__ = ["ServiceStatus", "StatusBoard", "watch"]
@@ -129,8 +134,6 @@ class StatusBoard:
 
 
 def _table(rows: list[ServiceStatus], title: str):
-    from rich.table import Table
-
     def fmt(value, spec: str = "") -> str:
         return "—" if value is None else format(value, spec)
 
@@ -152,12 +155,6 @@ def _table(rows: list[ServiceStatus], title: str):
 def watch(config, *, seconds: float | None, as_json: bool, echo=print) -> int:
     """Attach to ``config``'s cell and show its status: live until Ctrl-C
     (``seconds=None``), or once after ``seconds``. 1 when no telemetry arrived."""
-    from rich.console import Console
-    from rich.live import Live
-
-    from services.deploy.collect import telemetry_pattern
-    from services.transport import Transport
-
     period = None if config.run.clock == "sim" else 1.0 / config.run.rate_hz
     board = StatusBoard(period)
     t = config.transport

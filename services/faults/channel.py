@@ -36,6 +36,7 @@ import threading
 import time
 
 from services.faults.plan import StreamPlan
+from services.faults.process import ProcessFault, trigger_for
 from services.faults.rng import uniform
 
 __all__ = ["LOST", "build_channel", "corrupt_payload", "framing_bits", "header_tick"]
@@ -174,8 +175,6 @@ class _RealtimeChannel:
 def build_channel(config, stream: str, receiver: str):
     """The channel of ``stream`` (``"master/pose"``) at ``receiver`` (``"slave"``), or
     ``None`` when no impairment or process fault of ``config.impairments`` applies."""
-    from services.faults.process import ProcessFault, trigger_for
-
     rate, clock = config.run.rate_hz, config.run.clock
     entries = list(getattr(config, "impairments", None) or [])
     streamed = [e for e in entries if not isinstance(e, ProcessFault)

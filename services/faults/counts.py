@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections import Counter
 
 from services.faults.plan import StreamPlan
+from services.faults.process import ProcessFault
 
 __all__ = ["DECODE_REASONS", "expected_injections"]
 
@@ -22,8 +23,6 @@ def expected_injections(impairments, stream: str, receiver: str, rate_hz: float,
     """Counts over ``ticks`` of messages of ``stream`` at ``receiver``: ``lost`` (also per
     kind as ``lost:<kind>``), ``corrupt``, ``duplicate`` (extra copies), ``delayed`` and
     ``duplicate_delayed`` (the extra copies of delayed messages)."""
-    from services.faults.process import ProcessFault
-
     applying = [e for e in impairments
                 if not isinstance(e, ProcessFault) and e.applies_to(stream, receiver)]
     plan = StreamPlan(applying, stream, rate_hz, "sim")

@@ -6,6 +6,8 @@ configuration names impairments for that stream; :mod:`services.faults` provides
 
 from __future__ import annotations
 
+from services.faults.channel import build_channel
+
 __all__ = ["channel_for"]
 
 
@@ -14,6 +16,4 @@ def channel_for(config, stream: str, receiver: str):
     impairments = getattr(config, "impairments", None)
     if not impairments:
         return None
-    from services.faults.channel import build_channel  # imported only when faults are configured
-
     return build_channel(config, stream, receiver)

@@ -23,6 +23,7 @@ from __future__ import annotations
 import logging
 import time
 
+from services.procs.realtime import step_aside
 from services.procs.recorder_cell import FINAL_WAIT_S, CellRecorder
 from services.procs.recorder_cells import recordings
 from services.procs.runtime import ServiceRuntime
@@ -36,8 +37,6 @@ POLL_S = 0.05
 
 
 def main(config, name: str = "recorder") -> int:
-    from services.procs.realtime import step_aside
-
     if config.run.clock == "realtime":
         step_aside(config.run)
     plans = recordings(config)

@@ -21,12 +21,14 @@ import threading
 
 import numpy as np
 
+from dashboards.record import lyapunov_indices, open_sink
 from services.names import SERVICES, SIDE_OF
 from services.nodes import build
 from services.procs.recorder_cells import CellRecording
 from services.telemetry import RELAY_STREAM, SERVICE_FIELDS, RecordAssembler, decode_batch
 from services.transport import KeySpace
 from services.transport.presence import PresenceWatcher
+from teleop_records.summary import lyapunov_series
 
 __all__ = ["FINAL_WAIT_S", "CellRecorder", "LiveRows"]
 
@@ -119,8 +121,6 @@ class CellRecorder:
     def open(self) -> None:
         """The cell's Rerun recording, with the blueprint, scene and configuration (batches
         that arrive meanwhile wait in :class:`LiveRows`)."""
-        from dashboards.record import open_sink
-
         self.sink = self.live.sink = open_sink(self.plan.config, self.plan.sinks,
                                                self.plan.recording_id)
 
@@ -181,9 +181,6 @@ def _finish(sink, live: LiveRows, config) -> None:
             if count:
                 sink.log_rejection(live.n - 1, service, reason, count)
     if live.logged:
-        from dashboards.record import lyapunov_indices
-        from teleop_records.summary import lyapunov_series
-
         idx = lyapunov_indices(rec, 10)
         if idx.size:
             sink.log_lyapunov(rec.arrays["tick"][idx], lyapunov_series(rec, config, idx))

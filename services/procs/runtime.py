@@ -15,6 +15,7 @@ import time
 
 from services.names import EXTRA_SERVICES, SERVICES, SIDE_OF
 from services.procs.channels import channel_for
+from services.stopping import install
 from services.telemetry import TelemetryWriter
 from services.transport import FifoMailbox, LatestMailbox, PolledSubscription, Transport
 from services.transport.site_link import (
@@ -233,8 +234,6 @@ class ServiceRuntime:
         # SIGINT/SIGTERM set self.stop without taking a lock in the handler (a second signal
         # while stopping deadlocked on the event's lock); further ones are ignored, and the
         # process exits at most services.stopping.STOP_GRACE_S after the first.
-        from services.stopping import install
-
         install(self.stop, name=self.name, signals=(signal.SIGINT, signal.SIGTERM))
 
     def _site_link(self, side: str, stream: str):

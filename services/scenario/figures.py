@@ -9,6 +9,7 @@ latency from its end (ticks), and each service's non-zero rejection counters.
 from __future__ import annotations
 
 import numpy as np
+from rich.table import Table
 
 from services.scenario.signals import QUANTITIES
 
@@ -67,8 +68,6 @@ def figures(ctx) -> dict:
 
 def figures_table(figs: dict):
     """``figures(ctx)`` as a rich table: figure, value, unit (``—``: did not happen)."""
-    from rich.table import Table
-
     table = Table(title="figures")
     for column, justify in (("figure", "left"), ("value", "right"), ("unit", "left")):
         table.add_column(column, justify=justify)

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from services.config import with_updates
 from services.faults.process import fault_control
+from services.orchestrator import run_cell
 from services.scenario.assertions import AssertionResult
 from services.scenario.context import RunContext
 from services.scenario.figures import figures
@@ -72,8 +73,6 @@ def run_scenario(
     ``record_to``: an .rrd path; the recorder service records the run there (the processes
     share one recording id).
     """
-    from services.orchestrator import run_cell
-
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     config = scenario.cell_config(prefix)
