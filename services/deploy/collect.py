@@ -22,8 +22,10 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from services.config import load_config
 from services.nodes import build
 from services.telemetry import RecordAssembler, decode_batch
+from services.transport import Transport
 from teleop_records.records import Records
 
 __all__ = ["Collector", "CollectorProcess", "run_ticks", "telemetry_pattern"]
@@ -167,9 +169,6 @@ class CollectorProcess:
 
 def main(argv: list[str] | None = None) -> int:
     """Subscribe to telemetry and print ``B <base64>`` per batch until stdin-less death."""
-    from services.config import load_config
-    from services.transport import Transport
-
     parser = argparse.ArgumentParser(prog="python -m services.deploy.collect")
     parser.add_argument("--config", required=True)
     parser.add_argument("--pattern", action="append", default=None,

@@ -13,10 +13,21 @@ The defaults are a two-site cell on one machine's loopback (ports 7447 and 7448)
 
 from __future__ import annotations
 
+import tempfile
+from pathlib import Path
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from services.deploy.launch import (
+    router_argv,
+    service_argv,
+    spawn,
+    stop_all,
+    wait_all,
+    write_config,
+)
+from services.transport import Transport
 from services.transport.config import validate_endpoint
 
 __all__ = ["SITE_SERVICES", "SiteConfig", "SitesConfig", "site_configs"]
@@ -62,6 +73,7 @@ class SitesConfig(BaseModel):
 
 def site_configs(config, site: Literal["operator", "remote"]):
     """``(router config, services config)`` of ``site`` (CellConfig values)."""
+    # topology and collect import services.config, which imports this module
     from services.deploy.topology import client_of, router_of
 
     spec: SiteConfig = getattr(config.sites, site)
@@ -73,20 +85,7 @@ def run_site(config, site: Literal["operator", "remote"], echo=print) -> int:
     """Start ``site``'s router and its two services, watch the cell's telemetry through that
     router, and stop everything when the services end (or on Ctrl-C). Prints each service's
     exit code and whether the cell's records arrived complete; 0 when all went well."""
-    import tempfile
-    from pathlib import Path
-
-    from services.deploy.collect import Collector
-    from services.deploy.launch import (
-        router_argv,
-        service_argv,
-        spawn,
-        stop_all,
-        wait_all,
-        write_config,
-    )
-    from services.transport import Transport
-
+    from services.deploy.collect import Collector  # imports services.config (a cycle)
     router_cfg, services_cfg = site_configs(config, site)
     collector = Collector(config)
     with tempfile.TemporaryDirectory(prefix=f"teleop-{site}-") as tmp:

@@ -20,10 +20,20 @@ import sys
 import tempfile
 from pathlib import Path
 
+from services.config import load_config
 from services.deploy.collect import Collector, CollectorProcess, telemetry_pattern
-from services.deploy.launch import Proc, router_argv, service_argv, spawn, stop_all, write_config
+from services.deploy.launch import (
+    Proc,
+    router_argv,
+    service_argv,
+    spawn,
+    stop_all,
+    wait_all,
+    write_config,
+)
 from services.deploy.netns import Hosts
 from services.deploy.topology import client_of, router_of
+from services.local import run_reference
 
 __all__ = ["PORT", "TwoSites"]
 
@@ -120,10 +130,6 @@ class TwoSites:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the demo over two namespaced sites and compare it with the reference."""
-    from services.config import load_config
-    from services.deploy.launch import wait_all
-    from services.local import run_reference
-
     parser = argparse.ArgumentParser(prog="python -m services.deploy.twosites")
     parser.add_argument("--config", default=None)
     parser.add_argument("--max-ticks", type=int, default=1500)
