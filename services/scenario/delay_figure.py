@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from dashboards.plots import new_figure, save_png
 from services.scenario.delay_sweep import DelayPoint, run_point, sweep, threshold_ms
 
 __all__ = ["main", "markdown_table", "plot"]
@@ -37,8 +38,6 @@ def markdown_table(points: list[DelayPoint]) -> str:
 
 
 def plot(points: list[DelayPoint], path: Path) -> Path:
-    from dashboards.plots import new_figure, save_png
-
     fig, axes = new_figure(1, 3, figsize=(13, 3.8))
     for passivity, style in ((False, "o--"), (True, "s-")):
         pts = sorted((p for p in points if p.passivity == passivity

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dashboards.plots import new_figure, save_png
 from services.config import load_config
 from services.tune.blas import single_blas_thread
 from services.tune.delay_check import axis_loop
@@ -56,8 +57,6 @@ def curves(config=None, max_rtt_ms: float = 1000.0) -> dict:
 
 
 def plot(data: dict, path: Path = DEFAULT_PATH) -> Path:
-    from dashboards.plots import new_figure, save_png
-
     fig, (ax,) = new_figure(figsize=(9, 4.8))
     for label, (rtts, rho, margin) in data.items():
         (line,) = ax.plot(rtts, rho - 1.0, label=label if margin is None
