@@ -1,0 +1,97 @@
+"""The import arrows of docs/architecture.md, "Layers", read from the source (every import
+statement, at a module's top or inside a function)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("teleop_core", "teleop_kernels", "sim_hw", "teleop_records", "services", "dashboards")
+
+
+def _module(path: Path) -> str:
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imports(path: Path) -> set[str]:
+    """Project modules ``path`` imports (``from a.b import c`` counts ``a.b``, and ``a.b.c``
+    when that is a module)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.add(node.module)
+            out.update(f"{node.module}.{a.name}" for a in node.names)
+    return {m for m in out if m.split(".")[0] in PACKAGES and m in GRAPH}
+
+
+def _graph() -> dict[str, Path]:
+    return {_module(p): p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")}
+
+
+GRAPH = _graph()
+IMPORTS = {name: _imports(path) for name, path in GRAPH.items()}
+
+
+def _in(name: str, package: str) -> bool:
+    return name == package or name.startswith(package + ".")
+
+
+def _closure(start: str) -> set[str]:
+    """Every module ``start`` may load: its imports, their packages' ``__init__``, theirs."""
+    seen, todo = set(), [start]
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        parts = name.split(".")
+        todo.extend(".".join(parts[:i]) for i in range(1, len(parts)))
+        todo.extend(IMPORTS.get(name, ()))
+    return seen
+
+
+def test_the_leaf_imports_neither_services_nor_dashboards():
+    for name, deps in IMPORTS.items():
+        if _in(name, "teleop_records"):
+            assert not {d for d in deps if _in(d, "services") or _in(d, "dashboards")}, name
+
+
+def test_dashboards_reads_only_the_cell_config_of_services():
+    found = {(name, d) for name, deps in IMPORTS.items() if _in(name, "dashboards")
+             for d in deps if _in(d, "services")}
+    assert found == {("dashboards.readback", "services.config")}
+
+
+def test_the_cell_config_never_loads_dashboards_or_the_processes():
+    loaded = _closure("services.config")
+    assert not {m for m in loaded if _in(m, "dashboards")}
+    assert not {m for m in loaded if _in(m, "services.procs")}
+    assert "services.recorder" not in loaded
+
+
+def test_faults_and_procs_do_not_import_each_other_both_ways():
+    assert not {d for name, deps in IMPORTS.items() if _in(name, "services.faults")
+                for d in deps if _in(d, "services.procs")}
+
+
+def test_services_call_into_dashboards_only_from_these_modules():
+    callers = {name for name, deps in IMPORTS.items() if _in(name, "services")
+               and any(_in(d, "dashboards") for d in deps)}
+    assert callers == {
+        "services.procs.recorder_cell",  # the recorder process
+        "services.procs.recorder_reference",  # the recording of a reference run
+        "services.cli", "services.scenario.cli",  # replay and report commands (lazy)
+        "services.scenario.feature_figures", "services.scenario.delay_figure",
+        "services.tune.figure",  # matplotlib figures (dashboards.plots)
+        "services.recorder.bench",  # the sink's benchmark
+    }
+
+
+def test_no_module_of_services_logs_to_rerun():
+    for name, path in GRAPH.items():
+        if _in(name, "services"):
+            assert "import rerun" not in path.read_text(), name
