@@ -2,13 +2,15 @@
 
 * Network impairments of one stream at its receiver(s) — delay, jitter, loss, bursty loss
   (Gilbert-Elliott), duplication, reordering, bit corruption, blackout, delivery stall,
-  rate limit — run
-  inside the receiving service as the ``channel`` of its inbox
-  (:func:`build_channel`, called by ``services.procs.channels.channel_for``).
+  rate limit — run inside the receiving service as the ``channel`` of its inbox
+  (:func:`~services.faults.channel.build_channel`, called by
+  ``services.procs.channels.channel_for``).
 * Process faults — kill, freeze, restart — start inside the faulted service at an exact
-  tick and are completed by the orchestrator's ``control`` hook (:func:`fault_control`).
-* The emergency stop — pressed and cleared at exact ticks (:class:`EStopEntry`), acted on
-  by both hardware services as they act on ``teleop estop``.
+  tick and are completed by the orchestrator's ``control`` hook
+  (:func:`~services.faults.process.fault_control`).
+* The emergency stop — pressed and cleared at exact ticks
+  (:class:`~services.faults.estop_entry.EStopEntry`), acted on by both hardware services as
+  they act on ``teleop estop``.
 
 Both kinds are entries of ``CellConfig.impairments``
 (:data:`services.faults.impairment.Impairment`, told apart by ``kind``). In lockstep every
