@@ -6,7 +6,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+#: The repository: the nearest parent holding pyproject.toml (wherever this file is moved).
+ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").exists())
 PACKAGES = ("teleop_core", "teleop_kernels", "sim_hw", "teleop_records", "services", "dashboards")
 
 
