@@ -74,7 +74,7 @@ def test_the_cell_config_never_loads_dashboards_or_the_processes():
     assert "services.recorder" not in loaded
 
 
-def test_faults_and_procs_do_not_import_each_other_both_ways():
+def test_faults_do_not_import_the_processes():
     assert not {d for name, deps in IMPORTS.items() if _in(name, "services.faults")
                 for d in deps if _in(d, "services.procs")}
 
