@@ -34,15 +34,17 @@ from pydantic import (
 from services import config_bounds
 from services.config_bounds import MAX_RUN_TICKS, MAX_WAIT_S
 from services.deploy.sites import SitesConfig
-from services.faults import Impairment
-from services.recorder.sink_config import SinkConfig
+from services.faults.impairment import Impairment
+from services.names import EXTRA_SERVICES, SERVICES
 from services.transport import ZenohConfig
 from services.transport.keys import validate_chunks
 from sim_hw.master_site import MasterSiteConfig
+from sim_hw.scenarios import SCENARIOS
 from sim_hw.slave_site import SlaveSiteConfig
 from teleop_core.control.config import ControlConfig
 from teleop_core.mapping import MappingConfig
 from teleop_core.safety.state_machine import SafetyConfig
+from teleop_records.sink_config import SinkConfig
 
 __all__ = ["OFF", "CellConfig", "ConfigError", "RecorderConfig", "RunConfig", "load_config",
            "parse_sets",
@@ -141,8 +143,6 @@ class RunConfig(BaseModel):
     @field_validator("scenario")
     @classmethod
     def _known_scenario(cls, value: str) -> str:
-        from sim_hw.scenarios import SCENARIOS
-
         if value not in SCENARIOS:
             raise ValueError(f"unknown operator scenario {value!r}; known: {sorted(SCENARIOS)}")
         return value
@@ -150,8 +150,6 @@ class RunConfig(BaseModel):
     @field_validator("cpu_affinity")
     @classmethod
     def _affinity(cls, value):
-        from services.procs import EXTRA_SERVICES, SERVICES
-
         if value is None or value == "by_site":
             return value
         for name, cpus in value.items():
@@ -198,9 +196,9 @@ class RecorderConfig(BaseModel):
     #: (a second direct consumer cost the controllers 40-70 % more missed periods).
     telemetry: Literal["direct", "relay"] = "direct"
     #: The cells one recorder records, each into a recording of its own (id
-    #: ``<recording_id>-<cell>``, file ``<rrd dir>/<cell>/<rrd name>``: services/recorder/
-    #: cells.py). Empty: the config's own ``cell`` alone, id and file as given. At most 16:
-    #: the recorder holds each cell's run in memory (~750 bytes a tick).
+    #: ``<recording_id>-<cell>``, file ``<rrd dir>/<cell>/<rrd name>``: services/procs/
+    #: recorder_cells.py). Empty: the config's own ``cell`` alone, id and file as given. At
+    #: most 16: the recorder holds each cell's run in memory (~750 bytes a tick).
     cells: list[str] = Field(default_factory=list, max_length=16)
 
     @field_validator("cells")

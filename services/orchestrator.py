@@ -4,7 +4,7 @@ The orchestrator opens its own Zenoh session as the hub the services connect to 
 no router, multicast scouting off; gossip then links the services to each other directly),
 writes each service's effective configuration to a JSON file, starts
 ``python -m services.run NAME --config FILE`` for each, streams their logs with a prefix,
-collects their telemetry into :class:`~services.records.Records`, and stops them all on
+collects their telemetry into :class:`~teleop_records.records.Records`, and stops them all on
 Ctrl-C or as soon as one of them fails.
 """
 
@@ -19,13 +19,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from services.config import ConfigError
 from services.deploy import launch
+from services.names import SERVICES
 from services.nodes import build
-from services.procs import SERVICES
-from services.records import Records
+from services.procs.recorder_cells import other_cells_problem
 from services.telemetry import RELAY_STREAM, RecordAssembler, decode_batch
 from services.transport import Transport, ZenohConfig
 from services.transport.ports import free_port
+from teleop_records.records import Records
 
 __all__ = ["CellRun", "run_cell"]
 
@@ -108,9 +110,6 @@ def run_cell(
     ``on_start(hub)`` is told the endpoint the services join (``teleop status`` attaches
     there, as does ``CellRun.hub``).
     """
-    from services.config import ConfigError
-    from services.recorder.cells import other_cells_problem
-
     problem = other_cells_problem(config)
     if problem is not None:
         raise ConfigError(f"invalid configuration:\n  {problem}")

@@ -23,7 +23,7 @@ Entries: ``cells_cpu_per_tick`` (the mean over the points of a cell's CPU per ti
 ≤ 700 µs, the 0.7 core of ``realtime_cell_cpu_cores`` at 1 kHz) and ``cells_router_cpu``
 (the router's CPU at the dearest point; target ≤ 0.2 core). Quick: N = 1, 2 for 2 s each;
 full: N = 1, 2, 4, 8 for 6 s. Other sweeps from Python: ``run(cells=..., total_hz=500)``
-and :func:`table` (a Markdown table). Formerly ``python -m services.deploy.cells_bench``.
+and :func:`table` (a Markdown table).
 """
 
 from __future__ import annotations

@@ -16,7 +16,6 @@ both URDF arms animated (~80 entities per batch):
   threads, Rerun's own included). Target ≥ 10 000 rows/s, 10 × the 1 kHz control rate.
 
 Quick: 5 timed batches, 1 throughput run of 20 batches; full: 20 batches, 3 runs of 60.
-Formerly ``python -m services.recorder.bench``.
 """
 
 from __future__ import annotations
@@ -28,8 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
+from dashboards.recorder.sink import RerunSink
 from services.bench.result import entry
-from services.recorder import RerunSink, SinkConfig
+from teleop_records.sink_config import SinkConfig
 
 __all__ = ["CALLER_TARGET_US_PER_TICK", "THROUGHPUT_TARGET_ROWS_S", "Throughput", "bench",
            "throughput", "time_batches"]

@@ -11,7 +11,7 @@ gets its own key prefix, so runs never see each other's traffic.
 
 Figure: the worst service's period p99 with the recorder over its p99 without; target
 ≤ 1.1 (the recorder costs the loops at most 10 % of their p99). Quick: 1 pair of 2000-tick
-runs; full: 3 pairs of 3000. Formerly ``python -m services.recorder.bench_loops``.
+runs; full: 3 pairs of 3000.
 """
 
 from __future__ import annotations

@@ -11,8 +11,7 @@ policy) a router and two clients run in this process on loopback: ``master`` put
 - ``security_rtt_overhead``: RTT p50 with mTLS and the ACL over RTT p50 on plain TCP;
   target ≤ 1.25 (per message, security adds next to nothing).
 
-Figures vary by 2x with the load of the 2-core machine. Formerly
-``python -m services.security.bench``.
+Figures vary by 2x with the load of the 2-core machine.
 """
 
 from __future__ import annotations

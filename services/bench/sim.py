@@ -8,7 +8,7 @@ pressing on the wall, and one call each of the gravity model and the slave's Jac
 
 Target: both sites' ticks in their dearest state (hand engaged, pressing on the wall)
 together ≤ 500 µs, half of the 1 kHz period, so that both fit one period with room for the
-controllers. Formerly ``python -m sim_hw.bench``.
+controllers.
 """
 
 from __future__ import annotations
