@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import signal
 import sys
-import uuid
 
 import pytest
 from typer.testing import CliRunner
@@ -16,13 +15,14 @@ from services.config import load_config
 from services.deploy.launch import spawn, write_config
 from services.security import init_certs
 from services.transport.ports import free_port
+from tests.support.configs import unique_prefix
 
 pytestmark = pytest.mark.timeout(120)
 
 
 def test_teleop_run_router_with_certs_listens_on_tls_and_stops_on_sigterm(tmp_path):
     init_certs(tmp_path / "certs")
-    cfg = load_config(overrides={"transport.prefix": f"test-{uuid.uuid4().hex[:10]}",
+    cfg = load_config(overrides={"transport.prefix": unique_prefix(),
                                  "transport.mode": "router"}, environ={})
     path = write_config(tmp_path / "router.json", cfg)
     endpoint = f"tls/127.0.0.1:{free_port()}"

@@ -9,11 +9,11 @@ import subprocess
 import sys
 import threading
 import urllib.request
-import uuid
 
 import pytest
 
 from services.transport.ports import free_port
+from tests.support.configs import unique_prefix
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -24,7 +24,7 @@ def test_demo_with_the_web_viewer_prints_it_and_keeps_serving_until_ctrl_c(tmp_p
     argv = [sys.executable, "-m", "services.cli", "demo", "--viewer", "web", "--record",
             str(rrd), "--summary-json", str(tmp_path / "run" / "summary.json"),
             "--set", "run.max_ticks=300",
-            "--set", f"transport.prefix=test-{uuid.uuid4().hex[:10]}",
+            "--set", f"transport.prefix={unique_prefix()}",
             "--set", f"recorder.sinks.web_port={web}",
             "--set", f"recorder.sinks.web_grpc_port={grpc}"]
     # Started with SIGINT ignored, as a non-interactive shell starts a background job (CI's

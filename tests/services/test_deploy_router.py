@@ -8,16 +8,15 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import uuid
 
 import pytest
 
-from services.config import load_config
 from services.deploy.launch import router_argv, spawn, write_config
 from services.deploy.topology import CLIENT_OVERRIDES, client_of, router_of
 from services.router import router_zenoh_config
 from services.transport import FifoMailbox, Transport, ZenohConfig
 from services.transport.ports import free_port
+from tests.support.configs import cell_config
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -34,9 +33,7 @@ with Transport(cfg) as tr:
 """
 
 
-def base_config(**overrides):
-    return load_config(overrides={"transport.prefix": f"test-{uuid.uuid4().hex[:10]}",
-                                  **overrides})
+base_config = cell_config
 
 
 def test_router_config_forces_router_mode_and_drops_a_services_connect():

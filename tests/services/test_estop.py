@@ -22,7 +22,7 @@ from services.procs.estop import EStopLatch
 from services.transport import Transport, ZenohConfig
 from services.wire import StreamPublisher
 from teleop_core.messages import DecodeError, EStop, EStopState, decode, encode
-from tests.support.transport_fixtures import unique_prefix
+from tests.support.configs import unique_prefix
 
 # --------------------------------------------------------------------------- the rule
 

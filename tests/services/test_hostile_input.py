@@ -30,6 +30,7 @@ from teleop_core.messages import (
     encode,
 )
 from teleop_core.messages.filter import CONFIRM_MESSAGES
+from tests.support.configs import unique_prefix
 
 SETTINGS = settings(max_examples=20_000, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -241,14 +242,13 @@ def test_forged_headers_in_a_running_cell_change_nothing(stream, receiver, monke
     no forged value reaches an arm (the records equal the reference bit for bit, or closely
     where a loaded machine made the lockstep slip; the slave's pose error never shows the
     forged target), the run completes."""
-    import uuid
 
     from services import orchestrator
     from services.config import load_config
     from services.local import run_reference
 
     ticks = 1200
-    config = load_config(overrides={"transport.prefix": f"test-{uuid.uuid4().hex[:10]}",
+    config = load_config(overrides={"transport.prefix": unique_prefix(),
                                     "run.max_ticks": ticks})
     port = orchestrator.free_port()
     monkeypatch.setattr(orchestrator, "free_port", lambda: port)  # to reach the hub

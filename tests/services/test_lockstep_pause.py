@@ -17,7 +17,6 @@ from __future__ import annotations
 import os
 import signal
 import time
-import uuid
 
 import pytest
 
@@ -25,6 +24,7 @@ from services.config import load_config
 from services.deploy.cells import run_cells
 from services.deploy.topology import LOCKSTEP_OVERRIDES
 from services.local import run_reference
+from tests.support.configs import unique_prefix
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -52,7 +52,7 @@ def _pause_all_at(ticks, pause_s: float, paused: list):
 
 def test_a_pause_of_the_whole_cell_costs_no_lockstep_timeout():
     cfg = load_config(overrides={
-        "transport.prefix": f"test-{uuid.uuid4().hex[:10]}",
+        "transport.prefix": unique_prefix(),
         "transport.json5_overrides": LOCKSTEP_OVERRIDES,
         "run.max_ticks": 2500,
         # Long enough that a run which waits one out cannot pass unnoticed.

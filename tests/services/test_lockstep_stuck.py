@@ -9,7 +9,7 @@ from services.config import load_config
 from services.faults import Corrupt
 from services.orchestrator import run_cell
 from services.run import EXIT_STUCK
-from tests.support.transport_fixtures import unique_prefix
+from tests.support.configs import unique_prefix
 
 
 def test_a_stream_whose_every_message_is_rejected_ends_the_run_naming_it():

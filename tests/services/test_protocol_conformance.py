@@ -20,7 +20,7 @@ import pytest
 from services.config import load_config
 from services.orchestrator import run_cell
 from services.transport import Transport, ZenohConfig
-from tests.support.transport_fixtures import unique_prefix
+from tests.support.configs import unique_prefix
 
 HEADER = struct.Struct("<2sBBB3sQqQ32s")  # §3: 64 bytes
 STREAM_TYPES = {"hw/joint_state": 1, "hw/torque_cmd": 2, "pose": 3, "clock": 6}  # §1

@@ -3,8 +3,6 @@
 
 from __future__ import annotations
 
-import uuid
-
 import pytest
 
 from dashboards.readback import load_recording, verify_rrd
@@ -12,6 +10,7 @@ from services.config import load_config
 from services.orchestrator import run_cell
 from services.recorder import paths
 from services.summary import build_summary
+from tests.support.configs import unique_prefix
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -19,7 +18,7 @@ pytestmark = pytest.mark.timeout(300)
 def test_recorder_service_writes_every_tick_and_the_metrics_read_back_equal(tmp_path):
     rrd = tmp_path / "run.rrd"
     config = load_config(overrides={
-        "transport.prefix": f"test-{uuid.uuid4().hex[:10]}",
+        "transport.prefix": unique_prefix(),
         "run.max_ticks": 1200,
         "recorder.sinks.rrd_path": str(rrd),
         "recorder.recording_id": "test-recording",

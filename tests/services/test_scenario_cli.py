@@ -4,12 +4,12 @@ writes its recording and report."""
 from __future__ import annotations
 
 import json
-import uuid
 
 import pytest
 from typer.testing import CliRunner
 
 from services.cli import app
+from tests.support.configs import unique_prefix
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -35,7 +35,7 @@ kind = "all_finite"
 
 def test_a_bound_too_tight_fails_with_a_clear_message_and_the_run_is_recorded(tmp_path):
     path = tmp_path / "too_tight.toml"
-    path.write_text(TIGHT.format(prefix=f"test-{uuid.uuid4().hex[:10]}"))
+    path.write_text(TIGHT.format(prefix=unique_prefix()))
     out = tmp_path / "out"
     result = CliRunner().invoke(app, ["scenario", "run", str(path), "--out", str(out),
                                       "--json", str(tmp_path / "r.json")])

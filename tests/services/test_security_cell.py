@@ -28,8 +28,9 @@ from services.local import run_reference
 from services.procs import EXTRA_SERVICES, SERVICES
 from services.security import default_policy, init_certs, tls_endpoint, tls_identity_overrides
 from services.transport import Transport, ZenohConfig
+from tests.support.configs import unique_prefix
 from tests.support.security_peer import REPO_ROOT, SecurityPeer
-from tests.support.transport_fixtures import EVENT_TIMEOUT_S, free_port, unique_prefix
+from tests.support.transport_fixtures import EVENT_TIMEOUT_S, free_port
 
 pytestmark = pytest.mark.timeout(240)
 

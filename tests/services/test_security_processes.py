@@ -31,8 +31,9 @@ from services.security import (
     write_dictionary,
 )
 from services.transport import Transport, ZenohConfig
+from tests.support.configs import unique_prefix
 from tests.support.security_peer import SecurityPeer
-from tests.support.transport_fixtures import EVENT_TIMEOUT_S, free_port, unique_prefix
+from tests.support.transport_fixtures import EVENT_TIMEOUT_S, free_port
 
 pytestmark = pytest.mark.timeout(180)
 

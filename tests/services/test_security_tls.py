@@ -23,7 +23,8 @@ from services.security import (
 )
 from services.security.certs import issue_identity
 from services.transport import Transport, ZenohConfig, to_zenoh_config
-from tests.support.transport_fixtures import free_port, unique_prefix
+from tests.support.configs import unique_prefix
+from tests.support.transport_fixtures import free_port
 
 pytestmark = pytest.mark.timeout(120)
 

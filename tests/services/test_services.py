@@ -8,23 +8,16 @@ from __future__ import annotations
 
 import signal
 import threading
-import uuid
 
 import numpy as np
 import pytest
 
-from services.config import load_config
 from services.local import run_reference
 from services.orchestrator import run_cell
 from teleop_core.messages import SafetyState
+from tests.support.configs import cell_config
 
 pytestmark = pytest.mark.timeout(240)
-
-
-def cell_config(**overrides):
-    return load_config(
-        overrides={"transport.prefix": f"test-{uuid.uuid4().hex[:10]}", **overrides}
-    )
 
 
 def wait_progress(run, service: str, tick: int, timeout: float = 60.0) -> None:

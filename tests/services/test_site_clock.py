@@ -8,13 +8,13 @@ loops must report the same epoch and run every tick of it.
 from __future__ import annotations
 
 import time
-import uuid
 
 import pytest
 
 from services.procs.site_clock import ANNOUNCE_S, EpochAgreement, first_tick
 from services.procs.timing import Pacer
 from teleop_core.messages import SiteClock
+from tests.support.configs import unique_prefix
 
 P = 1_000_000  # 1 ms
 
@@ -78,7 +78,7 @@ def test_both_realtime_hardware_loops_run_on_one_epoch():
     from services.orchestrator import run_cell
 
     config = load_config(overrides={
-        "transport.prefix": f"epoch-{uuid.uuid4().hex[:8]}", "run.clock": "realtime",
+        "transport.prefix": unique_prefix(), "run.clock": "realtime",
         "run.scenario": "free_space", "run.max_ticks": 300,
     })
     run = run_cell(config, timeout_s=120)

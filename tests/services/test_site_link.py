@@ -21,7 +21,8 @@ from services.procs.runtime import Inbox, ServiceRuntime
 from services.transport.site_link import SiteLinkPublisher, SiteLinkSource, socket_path
 from services.wire import StreamPublisher, torque_msg
 from teleop_core.messages import RejectionCounters, TorqueCommand
-from tests.support.transport_fixtures import EVENT_TIMEOUT_S, unique_prefix
+from tests.support.configs import unique_prefix
+from tests.support.transport_fixtures import EVENT_TIMEOUT_S
 
 _SENDER = """
 import sys

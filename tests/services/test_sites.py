@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import uuid
 
 import pytest
 
 from services.config import load_config
 from services.deploy.sites import site_configs
 from services.transport.ports import free_port
+from tests.support.configs import unique_prefix
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -19,7 +19,7 @@ pytestmark = pytest.mark.timeout(240)
 def _cell_file(tmp_path, **run) -> str:
     op, rm = free_port(), free_port()
     lines = ["[run]", *[f"{k} = {v}" for k, v in {"max_ticks": 600, **run}.items()],
-             "[transport]", f'prefix = "test-{uuid.uuid4().hex[:10]}"',
+             "[transport]", f'prefix = "{unique_prefix()}"',
              "[sites.operator]", f'router_listen = ["tcp/127.0.0.1:{op}"]',
              "[sites.remote]", f'router_listen = ["tcp/127.0.0.1:{rm}"]',
              f'router_connect = ["tcp/127.0.0.1:{op}"]']

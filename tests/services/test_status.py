@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import uuid
 
 import numpy as np
 import pytest
@@ -19,6 +18,7 @@ from services.orchestrator import run_cell
 from services.status import StatusBoard
 from services.telemetry import LOOP_FIELD, TelemetryBatch
 from teleop_core.messages import SafetyState
+from tests.support.configs import unique_prefix
 
 SERVICES = ("master", "master-hw", "slave", "slave-hw")
 
@@ -68,7 +68,7 @@ def test_undecodable_payloads_are_counted_not_shown():
 
 @pytest.mark.timeout(300)
 def test_status_attached_to_a_running_cell_shows_every_service():
-    config = load_config(overrides={"transport.prefix": f"test-{uuid.uuid4().hex[:10]}",
+    config = load_config(overrides={"transport.prefix": unique_prefix(),
                                     "run.max_ticks": 4000})
     seen: list = []
 
@@ -102,7 +102,7 @@ def test_status_attached_to_a_running_cell_shows_every_service():
 def test_status_with_no_cell_says_so_and_fails():
     done = subprocess.run(
         [sys.executable, "-m", "services.cli", "status", "--prefix",
-         f"test-{uuid.uuid4().hex[:10]}", "--seconds", "0.5"],
+         unique_prefix(), "--seconds", "0.5"],
         capture_output=True, text=True, timeout=60)
     assert done.returncode == 1
     assert "no telemetry from cell 'cell0'" in done.stdout + done.stderr

@@ -11,7 +11,6 @@ import sys
 import textwrap
 import threading
 import time
-import uuid
 
 import pytest
 
@@ -22,6 +21,7 @@ from services.procs import EXTRA_SERVICES, SERVICES
 from services.stopping import STOP_GRACE_S
 from services.transport import Transport
 from services.transport.ports import free_port
+from tests.support.configs import unique_prefix
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -78,7 +78,7 @@ def test_signals_landing_on_a_thread_that_waits_on_the_stop_event_never_deadlock
 
 
 def _router(tmp_path, name: str):
-    cfg = load_config(overrides={"transport.prefix": f"test-{uuid.uuid4().hex[:10]}"},
+    cfg = load_config(overrides={"transport.prefix": unique_prefix()},
                       environ={})
     path = write_config(tmp_path / f"{name}.json", cfg)
     return spawn(name, [sys.executable, "-m", "services.router", "--config", str(path),
@@ -112,7 +112,7 @@ def _cell(prefix: str, **overrides):
 def test_every_service_waiting_for_its_peers_stops_within_the_bound(tmp_path, signals):
     """Alone, each service waits ``startup_timeout_s`` (30 s) for the others; a stop ends
     that wait within the grace (the recorder, which does not wait, stops cleanly)."""
-    prefix = f"test-{uuid.uuid4().hex[:10]}"
+    prefix = unique_prefix()
     hub_port = free_port()
     cfg = _cell(prefix)
     hub_cfg = with_updates(cfg.transport, mode="peer", listen=[f"tcp/127.0.0.1:{hub_port}"])
@@ -151,7 +151,7 @@ def test_every_service_waiting_for_its_peers_stops_within_the_bound(tmp_path, si
 @pytest.mark.parametrize("signals", [2, 3])
 def test_a_running_cell_stops_within_the_bound_on_repeated_sigterms(signals):
     """Mid-run (lockstep), every process gets ``signals`` SIGTERMs at once."""
-    cfg = _cell(f"test-{uuid.uuid4().hex[:10]}", **{"run.max_ticks": 60_000,
+    cfg = _cell(unique_prefix(), **{"run.max_ticks": 60_000,
                                                     "recorder.sinks.rrd_path": None})
     took: dict[str, float] = {}
 

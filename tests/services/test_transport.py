@@ -30,12 +30,8 @@ from services.transport import (
     qos_for_stream,
     to_zenoh_config,
 )
-from tests.support.transport_fixtures import (
-    EVENT_TIMEOUT_S,
-    PeerProcess,
-    loopback_endpoint,
-    unique_prefix,
-)
+from tests.support.configs import unique_prefix
+from tests.support.transport_fixtures import EVENT_TIMEOUT_S, PeerProcess, loopback_endpoint
 
 pytestmark = pytest.mark.timeout(120)
 

@@ -1,4 +1,5 @@
-"""Helpers for transport tests: free ports, unique prefixes, a peer in another OS process."""
+"""Helpers for transport tests: free ports, a peer in another OS process (unique prefixes:
+tests.support.configs)."""
 
 from __future__ import annotations
 
@@ -6,7 +7,6 @@ import os
 import signal
 import subprocess
 import sys
-import uuid
 from pathlib import Path
 
 from services.transport.ports import free_port
@@ -21,11 +21,6 @@ EVENT_TIMEOUT_S = 20.0
 
 def loopback_endpoint() -> str:
     return f"tcp/127.0.0.1:{free_port()}"
-
-
-def unique_prefix() -> str:
-    """A key prefix no other test run uses: ``test-<uuid>``."""
-    return f"test-{uuid.uuid4().hex}"
 
 
 class PeerProcess:

@@ -8,25 +8,21 @@ rejected a single message (another cell's messages would count as ``wrong_sender
 
 from __future__ import annotations
 
-import uuid
-
 import pytest
 
-from services.config import load_config
 from services.deploy import cells_bench
 from services.deploy.cells import cell_names, run_cells
 from services.deploy.collect import telemetry_pattern
-from services.deploy.topology import LOCKSTEP_OVERRIDES, for_cell
+from services.deploy.topology import for_cell
 from services.local import run_reference
 from services.transport import KeySpace
+from tests.support.configs import cell_config
 
 pytestmark = pytest.mark.timeout(240)
 
 
 def config(**overrides):
-    return load_config(overrides={"transport.prefix": f"test-{uuid.uuid4().hex[:10]}",
-                                  "transport.json5_overrides": LOCKSTEP_OVERRIDES,
-                                  **overrides})
+    return cell_config(lockstep=True, **overrides)
 
 
 def test_cells_differ_in_keys_and_sender_ids_only():

@@ -18,13 +18,11 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import uuid
 
 import pytest
 
-from services.config import load_config
 from services.deploy.launch import wait_all
-from services.deploy.topology import LOCKSTEP_OVERRIDES
+from tests.support.configs import cell_config
 from tests.support.netns import Hosts, netns_unavailable
 from tests.support.twosite_checks import assert_equals_reference, assert_outage, outage
 from tests.support.twosites import TwoSites
@@ -37,9 +35,7 @@ pytestmark = [pytest.mark.timeout(180), pytest.mark.requires_system(
 
 
 def config(**overrides):
-    return load_config(overrides={"transport.prefix": f"test-{uuid.uuid4().hex[:10]}",
-                                  "transport.json5_overrides": LOCKSTEP_OVERRIDES,
-                                  **overrides})
+    return cell_config(lockstep=True, **overrides)
 
 
 def test_lockstep_across_three_hosts_equals_the_loopback_reference(tmp_path):

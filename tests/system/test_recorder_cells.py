@@ -26,14 +26,14 @@ import numpy as np
 import pytest
 
 from dashboards.readback import load_recording, verify_rrd
-from services.config import ConfigError, load_config
+from services.config import ConfigError
 from services.deploy.cells import cell_names, run_cells
-from services.deploy.topology import LOCKSTEP_OVERRIDES
 from services.local import run_reference
 from services.orchestrator import run_cell
 from services.procs.recorder_cell import LiveRows
 from services.recorder.cells import recordings
 from services.telemetry import TelemetryBatch
+from tests.support.configs import cell_config
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -43,9 +43,7 @@ STARTUP_S = 150.0
 
 
 def config(**overrides):
-    return load_config(overrides={"transport.prefix": f"test-{uuid.uuid4().hex[:10]}",
-                                  "transport.json5_overrides": LOCKSTEP_OVERRIDES,
-                                  **overrides}, environ={})
+    return cell_config(lockstep=True, environ={}, **overrides)
 
 
 def test_one_recorder_writes_each_cell_into_its_own_recording_equal_to_the_reference(
