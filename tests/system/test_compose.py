@@ -70,7 +70,7 @@ def unavailable() -> str | None:
 
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(900),
-              pytest.mark.requires_system(unavailable())]
+              pytest.mark.requires_system(probe=unavailable)]
 
 
 @pytest.fixture(scope="module")

@@ -238,13 +238,12 @@ exit 0
 """
 
 
+@pytest.mark.requires_system(probe=netns_unavailable)
 def test_impairment_script_puts_netem_on_every_interface_and_removes_it(tmp_path):
     """deploy/impair.sh in a network namespace with two veth links: a netem queue on each
     interface (not on lo) while it runs, none after SIGTERM. With the real tc when the kernel
     has sch_netem; else (this machine, CI) with a recording tc on PATH, so that the script's
     commands are still checked."""
-    if netns_unavailable():
-        pytest.fail(f"network namespaces are needed: {netns_unavailable()}", pytrace=False)
     log = tmp_path / "tc.log"
     with Hosts() as hosts:
         a, b, c = hosts.add("ia"), hosts.add("ib"), hosts.add("ic")

@@ -27,11 +27,16 @@ from tests.support.netns import Hosts, netns_unavailable
 from tests.support.twosite_checks import assert_equals_reference, assert_outage, outage
 from tests.support.twosites import TwoSites
 
-_REASON = netns_unavailable()
+
+def namespaces_missing() -> str | None:
+    """Probed when the first test runs, not at import (tests/conftest.py)."""
+    reason = netns_unavailable()
+    return None if reason is None else (f"network namespaces are needed for the multi-host "
+                                        f"tests: {reason}")
+
+
 # never silently under CI (root, iproute2 from .ci/run): there it fails (tests/conftest.py)
-pytestmark = [pytest.mark.timeout(180), pytest.mark.requires_system(
-    None if _REASON is None else f"network namespaces are needed for the multi-host "
-                                 f"tests: {_REASON}")]
+pytestmark = [pytest.mark.timeout(180), pytest.mark.requires_system(probe=namespaces_missing)]
 
 
 def config(**overrides):
