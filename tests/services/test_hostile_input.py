@@ -236,7 +236,8 @@ def _inject(config, hub: str, stream: str, done: list, errors: list):
 @pytest.mark.timeout(300)
 @pytest.mark.parametrize(("stream", "receiver"), [("master/pose", "slave"),
                                                   ("slave/hw/torque_cmd", "slave-hw")])
-def test_forged_headers_in_a_running_cell_change_nothing(stream, receiver, monkeypatch):
+def test_forged_headers_in_a_running_cell_change_nothing(stream, receiver, monkeypatch,
+                                                          reference_records):
     """Each forged header of the issue, injected once into a lockstep run: it is rejected
     (counted), the stream goes on (no HOLD/FADE: the run's transitions are the reference's),
     no forged value reaches an arm (the records equal the reference bit for bit, or closely
@@ -245,7 +246,6 @@ def test_forged_headers_in_a_running_cell_change_nothing(stream, receiver, monke
 
     from services import orchestrator
     from services.config import load_config
-    from services.local import run_reference
 
     ticks = 1200
     config = load_config(overrides={"transport.prefix": unique_prefix(),
@@ -265,7 +265,7 @@ def test_forged_headers_in_a_running_cell_change_nothing(stream, receiver, monke
     # CONFIRM_MESSAGES of its messages, logged; nothing else is dropped.
     resyncs = sum("resynchronised" in line for line in run.logs[receiver])
     assert 0 <= dropped <= CONFIRM_MESSAGES * resyncs, (rejected, resyncs)
-    reference = run_reference(config).records
+    reference = reference_records(config)
     rec, ref = run.records, reference
     differ = rec.equal(ref)
     if differ:
