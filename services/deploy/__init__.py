@@ -1,9 +1,10 @@
-"""Distributed deployment helpers: configs of routers and clients, process launching, test
-hosts in network namespaces, telemetry collection, several cells through one router.
+"""Distributed deployment helpers: configs of routers and clients, process launching,
+telemetry collection, several cells through one router.
 
 Modules: :mod:`~services.deploy.topology` (configs), :mod:`~services.deploy.launch`
 (processes), :mod:`~services.deploy.collect` (records from telemetry),
-:mod:`~services.deploy.netns` (namespaced test hosts), :mod:`~services.deploy.twosites`
-(two sites and a router host), :mod:`~services.deploy.cells` (many cells, one router),
-:mod:`~services.deploy.cells_bench` (its benchmark). See docs/deployment.md.
+:mod:`~services.deploy.cells` (many cells, one router),
+:mod:`~services.deploy.cells_bench` (its benchmark). The namespaced test hosts and the
+two-site layout on them are test code: tests/support/netns.py, tests/support/twosites.py.
+See docs/deployment.md.
 """

@@ -1,7 +1,7 @@
 """The passivity layer: observer bookkeeping, the controller's guarantee, a delayed two-port.
 
 The closed-loop demonstration (contact with the wall under delay, real physics) is in
-tests/test_delay_contact.py and the library's contact_delay_* scenarios.
+tests/sim/test_delay_contact.py and the library's contact_delay_* scenarios.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The recovery assertions (services/scenario/checks_recovery.py) on stand-in runs: logic
 only, each with a case that must fail. The closed-loop runs are the library's stall
-scenarios (tests/test_scenario_library.py)."""
+scenarios (tests/services/test_scenario_library.py)."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The emergency stop: the latch's rule, its messages, and ``teleop estop`` on real processes.
 
 The library scenarios ``estop_contact``, ``estop_partition`` and ``estop_refused_clear``
-(tests/test_scenario_library.py) press and clear it from the timeline in lockstep; here the
+(tests/services/test_scenario_library.py) press and clear it from the timeline in lockstep; here the
 button itself: the CLI as a user runs it against a running realtime cell whose slave
 controller is frozen, and forged or malformed messages on the button's key.
 """

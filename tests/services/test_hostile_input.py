@@ -2,7 +2,7 @@
 
 The receive path of every service is ``Inbox`` (decode → filter → count → mailbox), fed from
 Zenoh's callback thread. Here it is fed directly with fuzzed bytes (hypothesis) and with
-targeted cases; together with tests/test_codec_fuzz.py more than 100 000 inputs. At the end,
+targeted cases; together with tests/core/test_codec_fuzz.py more than 100 000 inputs. At the end,
 well-formed messages with forged headers (seq, stamp) are injected through Zenoh into a
 running lockstep cell (real processes): none is applied, the run equals the reference.
 """

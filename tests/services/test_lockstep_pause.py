@@ -9,7 +9,7 @@ The records still equal the one-process reference bit for bit.
 
 Before the hardware loops re-sent while waiting for the other site, both waited for each
 other's confirming messages until the timeout, and every following tick did the same
-(tests/test_netns.py crawled at one tick per timeout on a loaded CI machine).
+(tests/system/test_netns.py crawled at one tick per timeout on a loaded CI machine).
 """
 
 from __future__ import annotations

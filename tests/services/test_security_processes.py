@@ -1,6 +1,6 @@
 """TLS, mutual authentication, access control and user/password with real processes.
 
-A Zenoh router runs in its own process (tests/security_peer.py) on a free loopback port with
+A Zenoh router runs in its own process (tests/support/security_peer.py) on a free loopback port with
 a TLS-only listener, mTLS and the default cell policy. The test process holds the legitimate
 consumers (clients with their own certificates): ``slave`` reads ``master/pose``,
 ``slave-hw`` reads ``slave/hw/torque_cmd`` and ``master`` reads ``slave/pose``. Publishers and

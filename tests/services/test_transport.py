@@ -1,6 +1,6 @@
 """services.transport: config, keys, QoS, mailboxes, and real Zenoh sessions across processes.
 
-Multi-process tests run tests/transport_peer.py in its own OS process, peer to peer on
+Multi-process tests run tests/support/transport_peer.py in its own OS process, peer to peer on
 loopback (the test listens on a free TCP port, the peer connects), multicast scouting off and
 a unique key prefix per test module, so parallel or repeated runs never see each other.
 Every wait is on an event with a timeout; nothing sleeps.
@@ -434,7 +434,7 @@ def test_presence_leave_on_clean_exit(fresh_pair):
 def test_the_single_worker_runtime_is_not_inherited_by_child_processes(monkeypatch):
     """A peer session picks the single-worker runtime for this process only: routers that a
     test process starts afterwards must keep Zenoh's pools (a router with one worker
-    stopped reading its sockets in tests/test_netns.py, after an earlier test's peer)."""
+    stopped reading its sockets in tests/system/test_netns.py, after an earlier test's peer)."""
     import os
     import subprocess
     import sys

@@ -1,7 +1,7 @@
 """Headless Chromium driven over the DevTools protocol on a pipe (``--remote-debugging-pipe``:
 JSON messages ending in NUL on file descriptors 3 and 4), standard library only: open a page,
 evaluate JavaScript, take screenshots. Used to check the web viewer renders a recording
-(``tests/test_web_viewer.py``) and to take screenshots of it by hand::
+(``tests/system/test_web_viewer.py``) and to take screenshots of it by hand::
 
     python -m tests.support.browser URL shot.png [--wait-js EXPR] [--timeout 60]
 

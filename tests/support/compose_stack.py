@@ -1,6 +1,6 @@
 """compose.yaml driven from a test: the compose command of this machine, the engine check,
 and :class:`ComposeStack`, one compose project of the file with an override file of
-environment variables (tests/test_compose.py runs it; docs/deployment.md, "What the tests
+environment variables (tests/system/test_compose.py runs it; docs/deployment.md, "What the tests
 check").
 """
 
@@ -69,7 +69,7 @@ def clean_environment(**extra: str) -> dict[str, str]:
 class ComposeStack:
     """One compose project of compose.yaml (a name of its own), with an override file that
     sets environment variables on every teleop service. The deployment interface of
-    tests/twosite_checks.py: :meth:`start`, :meth:`stop_router`, :meth:`start_router`,
+    tests/support/twosite_checks.py: :meth:`start`, :meth:`stop_router`, :meth:`start_router`,
     :meth:`logs`; :meth:`close` stops everything, :meth:`down` removes it. ``recorder``:
     with profile "recorder"; ``two_cells``: with profile "two-cells" (cell1's services
     too, and the recorder of both cells instead)."""

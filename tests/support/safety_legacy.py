@@ -1,6 +1,6 @@
 """The safety machine's transitions as they were before hysteresis and kept mappings (commit
 a37811b, ``teleop_core/safety/state_machine.py``), transcribed for the regression test of
-the cascade (tests/test_safety_machine.py). Only what the cascade needs: no clutch, no
+the cascade (tests/core/test_safety_machine.py). Only what the cascade needs: no clutch, no
 ESTOP, no gain. Not used by the project.
 """
 

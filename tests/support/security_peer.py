@@ -1,8 +1,8 @@
-"""A router or a publisher in its own OS process, for tests/test_security_processes.py.
+"""A router or a publisher in its own OS process, for tests/services/test_security_processes.py.
 
-    python tests/security_peer.py router  --listen tls/127.0.0.1:PORT --certs DIR \
+    python tests/support/security_peer.py router  --listen tls/127.0.0.1:PORT --certs DIR \
         --prefix P [--policy policy.json] [--dictionary users.txt]
-    python tests/security_peer.py publish --connect tls/127.0.0.1:PORT --prefix P \
+    python tests/support/security_peer.py publish --connect tls/127.0.0.1:PORT --prefix P \
         [--certs DIR --identity NAME] [--ca FILE] [--no-cert] [--no-mtls] \
         [--user U --password W] --key slave/pose [--key ...] [--put TEXT ...] \
         [--presence side/service ...]

@@ -24,7 +24,7 @@ def loopback_endpoint() -> str:
 
 
 class PeerProcess:
-    """tests/transport_peer.py running in its own process (echo + presence token)."""
+    """tests/support/transport_peer.py running in its own process (echo + presence token)."""
 
     def __init__(self, prefix: str, connect: str, service: str = "echo") -> None:
         self.service = service

@@ -1,4 +1,4 @@
-"""A Transport peer run as a separate OS process by tests/test_transport.py.
+"""A Transport peer run as a separate OS process by tests/services/test_transport.py.
 
 It connects to (or listens on) the given endpoint with multicast scouting off, under the given
 key prefix, and echoes every payload received on ``master/pose`` back on ``slave/pose``
@@ -7,7 +7,7 @@ presence token ``slave/<service>`` (so a watcher seeing the token knows the echo
 and prints ``READY``. It runs until its stdin is closed (clean exit: token undeclared) or it
 is killed.
 
-    python tests/transport_peer.py --prefix test-xyz --connect tcp/127.0.0.1:7447
+    python tests/support/transport_peer.py --prefix test-xyz --connect tcp/127.0.0.1:7447
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
 """The checks of a two-site deployment, shared by the tests that run one: on three network
-namespaces (tests/test_netns.py) and in the containers of compose.yaml (tests/test_compose.py).
+namespaces (tests/system/test_netns.py) and in the containers of compose.yaml
+(tests/system/test_compose.py).
 
 A *deployment* is any object with ``start() -> Collector`` (routers, the telemetry
 collectors of both sites, then the four services), ``stop_router()`` and ``start_router()``

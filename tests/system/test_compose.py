@@ -7,10 +7,10 @@ them (docs/deployment.md, "Docker Compose").
   the recorder's volume, equal to the reference too, and ``teleop report`` reads it;
 * stopping the central router's container mid-run sends the slave to HOLD and the master to
   FADE, and both re-engage without a jump when it is started again — the checks of the
-  network-namespace test (tests/twosite_checks.py), the same containers throughout;
+  network-namespace test (tests/support/twosite_checks.py), the same containers throughout;
 * profile two-cells (a short run): cell0's and cell1's services and the recorder of both
   exit 0, and each cell's recording lands on the host in its own folder with its own id,
-  equal to the reference (tests/compose_stack.py drives the file).
+  equal to the reference (tests/support/compose_stack.py drives the file).
 
 Compose as a user runs it: ``docker compose`` (v2) where the plugin is there, else Debian's
 ``docker-compose`` (1.29, this machine), with the project's compose.yaml and deploy/ as they
@@ -124,7 +124,7 @@ def image(engine):
 
 def lockstep_environment(**fields) -> dict[str, str]:
     """``TELEOP__…`` variables: the tests' lockstep transport settings (every process and
-    router, as in tests/test_netns.py) and ``fields`` (``"run.max_ticks": 1500``)."""
+    router, as in tests/system/test_netns.py) and ``fields`` (``"run.max_ticks": 1500``)."""
     env = {f"TELEOP__TRANSPORT__JSON5_OVERRIDES__{key}": json.dumps(value)
            for key, value in LOCKSTEP_OVERRIDES.items()}
     env.update({"TELEOP__" + key.upper().replace(".", "__"): str(value)

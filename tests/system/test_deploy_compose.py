@@ -166,7 +166,7 @@ def test_sites_are_joined_only_by_the_central_router():
     assert nets["slave"] == nets["slave-hw"] == nets["remote-router"] == {"remote_site"}
     assert nets["master-cell1"] == nets["master-hw-cell1"] == {"operator_site"}
     assert nets["slave-cell1"] == nets["slave-hw-cell1"] == {"remote_site"}
-    # Nothing of the stack reaches beyond the machine (tests/test_compose.py runs it).
+    # Nothing of the stack reaches beyond the machine (tests/system/test_compose.py runs it).
     assert {n: d.get("internal") for n, d in load_compose()["networks"].items()} == {
         "operator_site": True, "remote_site": True}
 
