@@ -111,6 +111,7 @@ def test_truncations_and_extensions(message, data):
 
 @fuzz(5000)
 @given(encoded, st.data())
+@pytest.mark.slow
 def test_bit_flips(message, data):
     bits = len(message) * 8
     flips = data.draw(st.lists(st.integers(0, bits - 1), min_size=1, max_size=8), label="flips")
@@ -143,6 +144,7 @@ _BODY_KEYS = [*Status.BODY_FIELDS, *LoopStats.BODY_FIELDS, "seq", "x"]
     st.dictionaries(st.sampled_from(_BODY_KEYS), _json_values, max_size=3),
     st.booleans(),
 )
+@pytest.mark.slow
 def test_random_json_bodies(cls, changes, start_valid):
     """Random values, starting from a valid body or from nothing."""
     body = dict(_VALID_BODIES[cls]) if start_valid else {}

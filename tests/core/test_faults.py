@@ -114,6 +114,7 @@ def _runs(mask: np.ndarray) -> np.ndarray:
     return np.nonzero(edges == -1)[0] - np.nonzero(edges == 1)[0]
 
 
+@pytest.mark.slow
 def test_gilbert_elliott_bursts_have_the_stationary_fraction_and_mean_length():
     p, r = 0.01, 0.1
     plan = StreamPlan([BurstLoss(stream=STREAM, p=p, r=r, seed=3)], STREAM, 1000.0)

@@ -481,6 +481,7 @@ _U64 = 2**64 - 1
     lost=st.sets(st.integers(0, 120), max_size=30),
     clock=st.booleans(),
 )
+@pytest.mark.slow
 def test_one_forged_message_in_a_live_stream(at, dseq, dstamp, lost, clock):
     """Any single forged message interleaved into a live stream (with loss): it is accepted
     only if it is continuous with the live stream (indistinguishable from the sender) and then

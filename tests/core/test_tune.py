@@ -55,6 +55,7 @@ def default_report(default_run):
     return default_run[1]
 
 
+@pytest.mark.slow
 def test_default_config_passes_every_check(default_run):
     code, report = default_run
     assert code == 0
@@ -68,6 +69,7 @@ def test_default_config_passes_every_check(default_run):
     }
 
 
+@pytest.mark.slow
 def test_default_numbers(default_report):
     cfg = load_config(None, environ={})
     g = cfg.control.gains
@@ -98,6 +100,7 @@ def test_default_numbers(default_report):
                                               if c["rtt_ms"] is not None)
 
 
+@pytest.mark.slow
 def test_text_report_names_every_check(default_report):
     buf = io.StringIO()
     render_report(default_report, Console(file=buf, width=120))
@@ -107,6 +110,7 @@ def test_text_report_names_every_check(default_report):
         assert name in out
 
 
+@pytest.mark.slow
 def test_gains_violating_the_stability_relation_fail(tmp_path, capsys):
     path = write(tmp_path, """
 [control.gains]
@@ -130,6 +134,7 @@ damping_nm_s = [0.75, 0.75, 0.75]
     assert report["config"] == str(path)
 
 
+@pytest.mark.slow
 def test_round_trip_beyond_the_margin_fails_unless_passive(tmp_path, capsys):
     text = "[run]\ndelay_ticks = 100\n[safety]\nstale_ticks = 220\n"
     code, report = run_json(capsys, write(tmp_path, text))

@@ -36,6 +36,7 @@ def contact_ideal():
     return run("wall_contact", **IDEAL_MASTER)
 
 
+@pytest.mark.slow
 def test_free_space_tracking_within_2mm_and_0p005(free_space):
     config, result = free_space
     m = metrics(config, result)
@@ -47,6 +48,7 @@ def test_free_space_tracking_within_2mm_and_0p005(free_space):
     assert m["max_abs_torque_master"] <= 6.0
 
 
+@pytest.mark.slow
 def test_steady_contact_force_reflection_within_5pct(contact_ideal):
     config, result = contact_ideal
     m = metrics(config, result)
@@ -60,6 +62,7 @@ def test_steady_contact_force_reflection_within_5pct(contact_ideal):
     assert late.std() <= max(early.std(), 0.02 * fc.mean()), "no growing oscillation"
 
 
+@pytest.mark.slow
 def test_eq31_leaves_out_a_redundancy_term_that_is_negligible_here(contact_ideal):
     """Eq. (31) is the slave's equilibrium projected onto the task with the dynamically
     consistent inverse J̄ = M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹: K_ps e + F_ext + J̄ᵀ τ_red = 0; the paper (and
@@ -89,6 +92,7 @@ def test_eq31_leaves_out_a_redundancy_term_that_is_negligible_here(contact_ideal
     assert np.linalg.norm(np.mean(dropped, axis=0)) < 0.005 * f_contact
 
 
+@pytest.mark.slow
 def test_release_lyapunov_does_not_increase_and_system_rests():
     config, result = run("release")
     rec = result.records
@@ -103,6 +107,7 @@ def test_release_lyapunov_does_not_increase_and_system_rests():
         assert np.abs(qd[release[-200:]]).max() <= 0.1 * peak, "the motion dies out"
 
 
+@pytest.mark.slow
 def test_elbow_term_keeps_the_elbow_and_without_it_the_elbow_drifts(free_space):
     config, result = free_space
     with_term = metrics(config, result)["elbow_rms_mm"]
@@ -113,6 +118,7 @@ def test_elbow_term_keeps_the_elbow_and_without_it_the_elbow_drifts(free_space):
     assert without >= 2.0 * with_term
 
 
+@pytest.mark.slow
 def test_preload_function_halves_the_force_reflection_error_without_limit_cycle():
     with_plf = run("wall_contact")
     without = run("wall_contact", **{"control.preload": False})
@@ -137,6 +143,7 @@ def _fig1(orientation: str):
     return result, np.array(law)
 
 
+@pytest.mark.slow
 def test_fig1_euler_angles_demand_unbounded_torques_euler_parameters_stay_smooth():
     ep_run, ep_law = _fig1("euler_params")
     zyz_run, zyz_law = _fig1("euler_zyz")

@@ -27,6 +27,7 @@ def _documented_threshold() -> tuple[float, float]:
     return float(m.group(1)), float(m.group(2))
 
 
+@pytest.mark.slow
 def test_the_documented_delay_threshold_of_the_paper_coupling_holds():
     below, above = _documented_threshold()
     points = [run_point(below, passivity=False), run_point(above, passivity=False)]
@@ -34,6 +35,7 @@ def test_the_documented_delay_threshold_of_the_paper_coupling_holds():
     assert points[1].force_std_n > 2.0, "clearly oscillatory above the threshold"
 
 
+@pytest.mark.slow
 def test_the_passivity_layer_keeps_contact_steady_beyond_the_threshold():
     _, above = _documented_threshold()
     p = run_point(above, passivity=True)
@@ -41,6 +43,7 @@ def test_the_passivity_layer_keeps_contact_steady_beyond_the_threshold():
     assert abs(p.force_mean_n - 16.1) < 1.0, "the same steady contact force as without delay"
 
 
+@pytest.mark.slow
 def test_force_feedback_at_high_gain_with_lag_is_unstable_and_the_layer_fixes_it():
     off = run_point(20.0, passivity=False, force_feedback_gain=1.0)
     on = run_point(20.0, passivity=True, force_feedback_gain=1.0)

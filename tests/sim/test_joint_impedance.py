@@ -147,6 +147,7 @@ def _late_slave_loop(held: bool, late_ticks: int, ticks: int = 3000):
     return fastest, float(np.sqrt(np.mean(np.sum(np.square(errors), axis=1))))
 
 
+@pytest.mark.slow
 def test_a_slave_loop_a_tick_late_oscillates_and_the_held_law_keeps_it_as_in_lockstep():
     """A controller that answers after its hardware's deadline, tick after tick, adds a tick
     to the slave's own loop: its wrist oscillates (tens of rad/s). Held with the law's

@@ -29,6 +29,7 @@ def _skip_master_ticks(rec, ticks):
     return out
 
 
+@pytest.mark.slow
 def test_skipped_ticks_are_left_out_of_every_metric(reference):
     cfg, rec = reference
     release = np.nonzero(rec.phase == "release")[0]
