@@ -34,6 +34,7 @@ def _check_entry(name: str, e: dict, quick: bool) -> None:
     assert e["command"] == f"teleop bench{' --quick' if quick else ''} --only {group}"
 
 
+@pytest.mark.slow
 def test_run_all_cheap_benchmarks_structure():
     results = run_all(quick=True, only=["codec", "tick_slave"])
     assert set(results) == {"machine", "run", "benchmarks"}

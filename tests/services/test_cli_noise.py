@@ -9,6 +9,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 BANNERS = ("pybullet build time", "argv[0]=")
 
 
@@ -31,6 +33,7 @@ def test_flags_show_no_value_type_in_help():
     assert "<bool>" not in out, out
 
 
+@pytest.mark.slow
 def test_a_reference_run_prints_no_banner(tmp_path):
     """``teleop sim`` builds both sites (three pybullet connections)."""
     config = tmp_path / "short.toml"

@@ -20,6 +20,7 @@ from tests.support.configs import unique_prefix
 pytestmark = pytest.mark.timeout(120)
 
 
+@pytest.mark.slow
 def test_teleop_run_router_with_certs_listens_on_tls_and_stops_on_sigterm(tmp_path):
     init_certs(tmp_path / "certs")
     cfg = load_config(overrides={"transport.prefix": unique_prefix(),

@@ -56,6 +56,7 @@ def test_every_view_of_the_blueprint_shows_recorded_entities(run_dir):
             assert any(e == path or e.startswith(path + "/") for e in entities), path
 
 
+@pytest.mark.slow
 def test_report_writes_pngs_and_pages_from_the_recording(run_dir, tmp_path):
     config, run, out = run_dir
     result = report(out, tmp_path / "rep")
@@ -98,6 +99,7 @@ def test_replay_web_serves_the_recording_on_loopback(run_dir):
         socket.create_connection(("127.0.0.1", port), timeout=5)
 
 
+@pytest.mark.slow
 def test_sigterm_to_teleop_replay_ends_its_web_server(run_dir):
     _, _, out = run_dir
     port = free_port()
@@ -126,6 +128,7 @@ def test_replay_of_a_missing_file_fails_cleanly(tmp_path):
         replay(tmp_path / "none.rrd")
 
 
+@pytest.mark.slow
 def test_cli_report_command(run_dir, tmp_path):
     _, _, out = run_dir
     app = typer.Typer()
@@ -145,6 +148,7 @@ def _app():
     return app
 
 
+@pytest.mark.slow
 def test_report_writes_into_the_run_folder_by_default(run_dir, tmp_path, monkeypatch):
     _, _, out = run_dir
     monkeypatch.chdir(tmp_path)  # not into ./report of wherever it is run
@@ -192,6 +196,7 @@ SCENARIO_RESULT = {
 }
 
 
+@pytest.mark.slow
 def test_a_scenario_runs_report_takes_its_assertions_as_the_verdict(run_dir, tmp_path):
     """The demo's bounds do not apply to a scenario run: n/a, and the verdict is the
     scenario's (here PASSED, whatever the demo bounds would say)."""
@@ -218,6 +223,7 @@ def test_a_scenario_runs_report_takes_its_assertions_as_the_verdict(run_dir, tmp
     assert "Verdict: FAILED (scenario blackout_contact" in again.markdown.read_text()
 
 
+@pytest.mark.slow
 def test_any_other_runs_report_takes_the_demo_bounds_as_the_verdict(run_dir, tmp_path):
     from services.summary import check_thresholds
 
@@ -231,6 +237,7 @@ def test_any_other_runs_report_takes_the_demo_bounds_as_the_verdict(run_dir, tmp
     assert f"Verdict: {word} (the demo's bounds" in result.markdown.read_text()
 
 
+@pytest.mark.slow
 def test_report_plots_mark_the_fault_windows_of_a_scenario(run_dir, tmp_path, monkeypatch):
     """A scenario result beside the recording: its timeline entries become hatched bands
     with their labels in the tracking, force and orientation plots."""

@@ -18,6 +18,7 @@ from tests.support.configs import unique_prefix
 pytestmark = pytest.mark.timeout(240)
 
 
+@pytest.mark.slow
 def test_demo_with_the_web_viewer_prints_it_and_keeps_serving_until_ctrl_c(tmp_path):
     web, grpc = free_port(), free_port()
     rrd = tmp_path / "run" / "recording.rrd"

@@ -91,6 +91,7 @@ def _ping(tr: Transport, pub, box: FifoMailbox, payload: bytes) -> bool:
     return False
 
 
+@pytest.mark.slow
 def test_two_clients_reach_each_other_only_through_the_router(tmp_path):
     cfg = base_config()
     endpoint = f"tcp/127.0.0.1:{free_port()}"

@@ -102,6 +102,7 @@ def _cli(run, config, *args: str) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.timeout(300)
+@pytest.mark.slow
 def test_teleop_estop_holds_a_realtime_cell_whose_slave_controller_is_frozen():
     """Pressed in contact while the slave controller is SIGSTOPped, the stop is latched by
     both hardware services themselves; it holds after the controller continues (its torque
@@ -147,6 +148,7 @@ def test_teleop_estop_holds_a_realtime_cell_whose_slave_controller_is_frozen():
 
 
 @pytest.mark.timeout(300)
+@pytest.mark.slow
 def test_forged_and_malformed_button_messages_are_counted_and_latch_nothing():
     """Garbage, a message with a bad body, and a clear of a latch that does not exist, on
     ``operator/estop`` of a running lockstep cell: each is dropped (the first two counted

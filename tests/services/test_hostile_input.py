@@ -236,6 +236,7 @@ def _inject(config, hub: str, stream: str, done: list, errors: list):
 @pytest.mark.timeout(300)
 @pytest.mark.parametrize(("stream", "receiver"), [("master/pose", "slave"),
                                                   ("slave/hw/torque_cmd", "slave-hw")])
+@pytest.mark.slow
 def test_forged_headers_in_a_running_cell_change_nothing(stream, receiver, monkeypatch,
                                                           reference_records):
     """Each forged header of the issue, injected once into a lockstep run: it is rejected

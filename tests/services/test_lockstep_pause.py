@@ -50,6 +50,7 @@ def _pause_all_at(ticks, pause_s: float, paused: list):
     return monitor
 
 
+@pytest.mark.slow
 def test_a_pause_of_the_whole_cell_costs_no_lockstep_timeout():
     cfg = load_config(overrides={
         "transport.prefix": unique_prefix(),

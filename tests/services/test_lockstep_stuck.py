@@ -5,6 +5,8 @@ the scenario library's ``slave_freeze_long``."""
 
 from __future__ import annotations
 
+import pytest
+
 from services.config import load_config
 from services.faults import Corrupt
 from services.orchestrator import run_cell
@@ -12,6 +14,7 @@ from services.run import EXIT_STUCK
 from tests.support.configs import unique_prefix
 
 
+@pytest.mark.slow
 def test_a_stream_whose_every_message_is_rejected_ends_the_run_naming_it():
     cfg = load_config(overrides={
         "run.clock": "sim", "run.max_ticks": 400, "run.lockstep_timeout_s": 1.0,

@@ -131,6 +131,7 @@ def _capture(clock: str, ticks: int) -> list[tuple[str, bytes]]:
 
 
 @pytest.mark.parametrize("clock, ticks", [("sim", 300), ("realtime", 600)])
+@pytest.mark.slow
 def test_every_captured_sample_decodes_as_the_document_says(clock, ticks):
     samples = _capture(clock, ticks)
     seen: dict[str, int] = {}

@@ -15,6 +15,7 @@ from tests.support.configs import unique_prefix
 pytestmark = pytest.mark.timeout(300)
 
 
+@pytest.mark.slow
 def test_recorder_service_writes_every_tick_and_the_metrics_read_back_equal(tmp_path):
     rrd = tmp_path / "run.rrd"
     config = load_config(overrides={

@@ -16,7 +16,7 @@ from services.local import run_reference
 from services.scenario import Scenario, library_names, run_scenario
 from services.scenario.cli import scenario_app
 
-pytestmark = pytest.mark.timeout(300)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
 
 @pytest.mark.parametrize("name", library_names())

@@ -88,6 +88,7 @@ def _intrude(certs: Path, endpoint: str, prefix: str, stop: threading.Event) -> 
                 _CONNECTED.set()
 
 
+@pytest.mark.slow
 def test_cell_runs_through_a_tls_router_with_the_default_policy(tmp_path: Path) -> None:
     certs = tmp_path / "certs"
     init_certs(certs)

@@ -30,6 +30,7 @@ def transitions(records, side: str) -> list[tuple[int, str]]:
 
 
 @pytest.mark.parametrize("pose_period", [1, 4])
+@pytest.mark.slow
 def test_networked_lockstep_reproduces_the_reference_bit_for_bit(pose_period):
     """Also with the split-rate coupling (a pose every 4 ticks): the controllers wait for
     the peer's poses of its send ticks only, and the reference holds them the same way."""
@@ -58,6 +59,7 @@ def _kill_at(service: str, tick: int, then=None):
     return control
 
 
+@pytest.mark.slow
 def test_killing_the_master_sends_the_slave_to_hold_within_stale_ticks():
     config = cell_config(**{"run.scenario": "free_space", "run.max_ticks": 3500})
     run = run_cell(config, control=_kill_at("master", 1500))
@@ -72,6 +74,7 @@ def test_killing_the_master_sends_the_slave_to_hold_within_stale_ticks():
     assert drift < 5.0, "the slave holds its position"
 
 
+@pytest.mark.slow
 def test_killing_the_slave_makes_the_master_fade():
     config = cell_config(**{"run.scenario": "free_space", "run.max_ticks": 3500})
     run = run_cell(config, control=_kill_at("slave", 1500))
@@ -86,6 +89,7 @@ def test_killing_the_slave_makes_the_master_fade():
     assert np.abs(rec["tau_m"][after:]).max() < 1e-9, "no reflected force after the fade"
 
 
+@pytest.mark.slow
 def test_restarted_master_rejoins_and_the_pair_reengages_without_a_jump():
     config = cell_config(**{"run.scenario": "free_space", "run.max_ticks": 7000})
     restarted = threading.Event()

@@ -70,6 +70,7 @@ def test_pacer_starts_at_its_first_tick_on_the_epoch():
     assert time.monotonic_ns() >= start + 4 * P  # not before its deadline
 
 
+@pytest.mark.slow
 def test_both_realtime_hardware_loops_run_on_one_epoch():
     """Real processes: the two hardware services start at different moments (their
     pybullet worlds take different times to build) and still report the same epoch, run

@@ -44,6 +44,7 @@ def test_the_site_configs_follow_the_cell_file(tmp_path):
     assert services.transport.connect == [cfg.sites.remote.client_endpoint]
 
 
+@pytest.mark.slow
 def test_two_sites_from_one_file_run_the_cell_together(tmp_path):
     path = _cell_file(tmp_path)
     operator, remote = _up(path, "operator"), _up(path, "remote")  # two terminals
@@ -57,6 +58,7 @@ def test_two_sites_from_one_file_run_the_cell_together(tmp_path):
     assert "master-hw: exit 0" in outs["operator"] and "slave-hw: exit 0" in outs["remote"]
 
 
+@pytest.mark.slow
 def test_a_site_alone_says_the_cell_is_incomplete_and_fails(tmp_path):
     path = _cell_file(tmp_path, max_ticks=50, startup_timeout_s=1.0, lockstep_timeout_s=0.5)
     alone = _up(path, "operator")

@@ -67,6 +67,7 @@ def test_undecodable_payloads_are_counted_not_shown():
 
 
 @pytest.mark.timeout(300)
+@pytest.mark.slow
 def test_status_attached_to_a_running_cell_shows_every_service():
     config = load_config(overrides={"transport.prefix": unique_prefix(),
                                     "run.max_ticks": 4000})

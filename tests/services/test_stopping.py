@@ -109,6 +109,7 @@ def _cell(prefix: str, **overrides):
 
 
 @pytest.mark.parametrize("signals", [2, 3])
+@pytest.mark.slow
 def test_every_service_waiting_for_its_peers_stops_within_the_bound(tmp_path, signals):
     """Alone, each service waits ``startup_timeout_s`` (30 s) for the others; a stop ends
     that wait within the grace (the recorder, which does not wait, stops cleanly)."""
@@ -149,6 +150,7 @@ def test_every_service_waiting_for_its_peers_stops_within_the_bound(tmp_path, si
 
 
 @pytest.mark.parametrize("signals", [2, 3])
+@pytest.mark.slow
 def test_a_running_cell_stops_within_the_bound_on_repeated_sigterms(signals):
     """Mid-run (lockstep), every process gets ``signals`` SIGTERMs at once."""
     cfg = _cell(unique_prefix(), **{"run.max_ticks": 60_000,

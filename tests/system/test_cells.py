@@ -38,6 +38,7 @@ def test_cells_differ_in_keys_and_sender_ids_only():
     assert telemetry_pattern(a) != telemetry_pattern(b)
 
 
+@pytest.mark.slow
 def test_two_cells_through_one_router_each_equal_their_reference():
     cfg = config(**{"run.max_ticks": 800})
     run = run_cells(cfg, 2)
@@ -53,6 +54,7 @@ def test_two_cells_through_one_router_each_equal_their_reference():
                                                   cell.finals.items()})
 
 
+@pytest.mark.slow
 def test_cells_benchmark_smoke_one_cell_at_a_low_rate():
     point = cells_bench.run_point(1, rate_hz=200.0, seconds=1.0)
     assert point["ok"] and point["n_cells"] == 1 and point["ticks"] == 500

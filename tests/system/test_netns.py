@@ -43,6 +43,7 @@ def config(**overrides):
     return cell_config(lockstep=True, **overrides)
 
 
+@pytest.mark.slow
 def test_lockstep_across_three_hosts_equals_the_loopback_reference(tmp_path):
     cfg = config(**{"run.max_ticks": 1500})
     with Hosts() as hosts:
@@ -57,6 +58,7 @@ def test_lockstep_across_three_hosts_equals_the_loopback_reference(tmp_path):
     assert_equals_reference(collector, cfg)
 
 
+@pytest.mark.slow
 def test_router_outage_sends_both_sides_safe_and_they_reengage(tmp_path):
     cfg = config(**{"run.scenario": "free_space", "run.max_ticks": 60000})
     with Hosts() as hosts:

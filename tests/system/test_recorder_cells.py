@@ -46,6 +46,7 @@ def config(**overrides):
     return cell_config(lockstep=True, environ={}, **overrides)
 
 
+@pytest.mark.slow
 def test_one_recorder_writes_each_cell_into_its_own_recording_equal_to_the_reference(
         tmp_path):
     rid = f"cells-{uuid.uuid4().hex[:8]}"
@@ -131,6 +132,7 @@ def test_the_recorder_drops_another_cells_batches():
     ('["cell0", "cell0"]', "recorder.cells: 'cell0' is listed twice"),
     ('["c*"]', "recorder.cells: 'c*' has an empty chunk"),
 ])
+@pytest.mark.slow
 def test_a_bad_recorder_cells_fails_at_start_naming_the_field(cells, message):
     env = {**os.environ, "TELEOP__RECORDER__CELLS": cells}
     done = subprocess.run([sys.executable, "-m", "services.run", "recorder"], env=env,
