@@ -127,6 +127,7 @@ def test_two_clients_reach_each_other_only_through_the_router(tmp_path):
         router.stop()
 
 
+@pytest.mark.slow
 def test_router_fails_cleanly_when_its_port_is_taken(tmp_path):
     cfg = base_config()
     endpoint = f"tcp/127.0.0.1:{free_port()}"

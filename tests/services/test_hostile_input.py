@@ -80,18 +80,21 @@ def _fuzz(kind: str, data: bytes) -> None:
 
 @SETTINGS
 @given(st.binary(max_size=400))
+@pytest.mark.slow
 def test_random_bytes_never_raise_on_the_pose_path(data):
     _fuzz("pose", data)
 
 
 @SETTINGS
 @given(st.binary(max_size=400))
+@pytest.mark.slow
 def test_random_bytes_never_raise_on_the_torque_path(data):
     _fuzz("torque", data)
 
 
 @SETTINGS
 @given(st.binary(max_size=400))
+@pytest.mark.slow
 def test_random_bytes_never_raise_on_the_joint_state_path(data):
     _fuzz("joint", data)
 
@@ -99,6 +102,7 @@ def test_random_bytes_never_raise_on_the_joint_state_path(data):
 @settings(max_examples=20_000, deadline=None)
 @given(st.sampled_from(sorted(TYPES)), st.integers(0, 10_000), st.integers(0, 7),
        st.binary(min_size=1, max_size=8))
+@pytest.mark.slow
 def test_mutated_valid_messages_are_rejected_or_pass_intact(kind, pos, bit, tail):
     buf = bytearray(encode(_valid(kind)))
     buf[pos % len(buf)] ^= 1 << bit
