@@ -78,8 +78,7 @@ def test_signals_landing_on_a_thread_that_waits_on_the_stop_event_never_deadlock
 
 
 def _router(tmp_path, name: str):
-    cfg = load_config(overrides={"transport.prefix": unique_prefix()},
-                      environ={})
+    cfg = load_config(overrides={"transport.prefix": unique_prefix()}, environ={})
     path = write_config(tmp_path / f"{name}.json", cfg)
     return spawn(name, [sys.executable, "-m", "services.router", "--config", str(path),
                         "--name", name, "--listen", f"tcp/127.0.0.1:{free_port()}"])
@@ -154,7 +153,7 @@ def test_every_service_waiting_for_its_peers_stops_within_the_bound(tmp_path, si
 def test_a_running_cell_stops_within_the_bound_on_repeated_sigterms(signals):
     """Mid-run (lockstep), every process gets ``signals`` SIGTERMs at once."""
     cfg = _cell(unique_prefix(), **{"run.max_ticks": 60_000,
-                                                    "recorder.sinks.rrd_path": None})
+                                    "recorder.sinks.rrd_path": None})
     took: dict[str, float] = {}
 
     def control(procs, run):
