@@ -33,6 +33,7 @@ kind = "all_finite"
 """
 
 
+@pytest.mark.slow
 def test_a_bound_too_tight_fails_with_a_clear_message_and_the_run_is_recorded(tmp_path):
     path = tmp_path / "too_tight.toml"
     path.write_text(TIGHT.format(prefix=unique_prefix()))
@@ -69,6 +70,7 @@ def test_the_clock_override_is_checked_and_reaches_the_config():
     assert sc.cell_config().run.clock == "sim", "the library file itself is unchanged"
 
 
+@pytest.mark.slow
 def test_run_all_runs_the_named_library_scenarios_and_reports_each(tmp_path):
     out = tmp_path / "all.json"
     result = CliRunner().invoke(app, ["scenario", "run-all", "--only",

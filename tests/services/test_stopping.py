@@ -85,6 +85,7 @@ def _router(tmp_path, name: str):
 
 
 @pytest.mark.parametrize("signals", [2, 3])
+@pytest.mark.slow
 def test_the_router_stops_once_and_within_the_bound_on_repeated_sigterms(tmp_path, signals):
     routers = [_router(tmp_path, f"r{i}") for i in range(4)]
     try:

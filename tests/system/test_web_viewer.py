@@ -29,7 +29,8 @@ from tests.support.browser import Browser, BrowserError, chromium_executable
 
 _MISSING = None if chromium_executable() is not None else (
     "chromium is not installed: the web viewer test needs a browser")
-pytestmark = [pytest.mark.timeout(300), pytest.mark.requires_system(_MISSING)]
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(300),
+              pytest.mark.requires_system(_MISSING)]
 
 TICKS = 300
 RECORDING_ID = "web-viewer-test"
