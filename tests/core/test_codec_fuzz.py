@@ -85,24 +85,28 @@ encoded = st.sampled_from(POOL)
 
 @fuzz(4000)
 @given(st.binary(max_size=400))
+@pytest.mark.slow
 def test_random_bytes(buf):
     check_decode(buf)
 
 
 @fuzz(4000)
 @given(st.integers(0, 7), st.integers(0, 6), st.binary(max_size=320))
+@pytest.mark.slow
 def test_random_bytes_behind_a_valid_prefix(version, type_id, rest):
     check_decode(MAGIC + bytes([version, type_id]) + rest)
 
 
 @fuzz(4000)
 @given(encoded, st.binary(max_size=320))
+@pytest.mark.slow
 def test_random_bodies_behind_a_valid_header(message, body):
     check_decode(message[:64] + body)
 
 
 @fuzz(3000)
 @given(encoded, st.data())
+@pytest.mark.slow
 def test_truncations_and_extensions(message, data):
     cut = data.draw(st.integers(0, len(message)), label="cut")
     tail = data.draw(st.binary(max_size=16), label="tail")
@@ -123,6 +127,7 @@ def test_bit_flips(message, data):
 
 @fuzz(2000)
 @given(encoded, st.data())
+@pytest.mark.slow
 def test_byte_overwrites(message, data):
     offset = data.draw(st.integers(0, len(message) - 1), label="offset")
     new = data.draw(st.binary(min_size=1, max_size=16), label="new")

@@ -193,6 +193,7 @@ def test_the_full_config_has_every_kind_of_impairment():
     assert kinds == {e["kind"] for e in FULL["impairments"]}
 
 
+@pytest.mark.slow
 def test_every_numeric_field_has_a_bound():
     from services import config_bounds
     from services.config import CellConfig

@@ -142,6 +142,7 @@ WEIGHTED = st.one_of(st.sampled_from([math.inf, -math.inf, math.nan]), _SPECIAL_
 
 @settings(FUZZ, max_examples=80)
 @given(path=st.sampled_from(PATHS), value=WEIGHTED)
+@pytest.mark.slow
 def test_one_field_of_any_value_is_accepted_or_named(tmp_path, path, value):
     result = _show(tmp_path, toml_document(_set(_base(), path, value)))
     _check(result, _named(path) + ["cell.toml"])

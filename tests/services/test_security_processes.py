@@ -205,6 +205,7 @@ def _intruder_args(case: str, certs: Path, rogue: Path, cell: Cell) -> tuple[lis
         ("plain-tcp", "REFUSED"),
     ],
 )
+@pytest.mark.slow
 def test_intruder_cannot_command_the_slave(
     case: str, expected: str, cell: Cell, certs: Path, rogue: Path, legit_slave: SecurityPeer
 ) -> None:

@@ -156,6 +156,7 @@ def test_fig1_euler_angles_demand_unbounded_torques_euler_parameters_stay_smooth
     assert np.abs(rot).max() < 1.0, "Euler-parameter torques change smoothly tick to tick"
 
 
+@pytest.mark.slow
 def test_same_scenario_twice_is_bit_identical():
     overrides = {"run.max_ticks": 1500}
     _, a = run("demo", **overrides)
