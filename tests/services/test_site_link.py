@@ -163,6 +163,7 @@ def test_an_inbox_on_the_link_decodes_filters_and_counts(link_dir):
     assert snap["wrong_sender"] == 1 and snap["undecodable"] == 1
 
 
+@pytest.mark.slow
 def test_a_service_that_fails_once_its_session_is_open_exits_and_names_the_cause(tmp_path):
     """A service that raised after opening Zenoh hung for good (zenoh-python's callback
     thread is not a daemon); now it exits 1 with the traceback."""
