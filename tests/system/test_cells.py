@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from services.deploy import cells_bench
+from services.bench import cells as cells_bench
 from services.deploy.cells import cell_names, run_cells
 from services.deploy.collect import telemetry_pattern
 from services.deploy.topology import for_cell
