@@ -35,7 +35,7 @@ from tests.support.configs import unique_prefix
 from tests.support.security_peer import SecurityPeer
 from tests.support.transport_fixtures import EVENT_TIMEOUT_S, free_port
 
-pytestmark = pytest.mark.timeout(180)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(180)]  # a router process per test
 
 #: After the control message arrived, how long a late intruder message is waited for.
 GRACE_S = 0.5

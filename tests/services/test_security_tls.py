@@ -166,6 +166,7 @@ def test_write_dictionary_format_and_mode(tmp_path: Path) -> None:
             write_dictionary(tmp_path / "bad.txt", bad)
 
 
+@pytest.mark.slow
 def test_bench_smoke() -> None:
     from services.bench.security import MODES, run
 

@@ -100,6 +100,7 @@ def test_status_attached_to_a_running_cell_shows_every_service():
     assert rows["master-hw"]["state"] is None
 
 
+@pytest.mark.slow
 def test_status_with_no_cell_says_so_and_fails():
     done = subprocess.run(
         [sys.executable, "-m", "services.cli", "status", "--prefix",
