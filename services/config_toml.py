@@ -4,7 +4,7 @@
 Sections become tables (``[run]``, ``[control.gains.master]``), lists of sections arrays of
 tables (``[[impairments]]``). A field whose value is ``None`` (TOML has no null) is left out
 where ``None`` is its default, and written ``"off"`` otherwise (the fields that read
-``"off"`` as ``None``); the round trip is checked by tests/test_config.py.
+``"off"`` as ``None``); the round trip is checked by tests/core/test_config.py.
 """
 
 from __future__ import annotations

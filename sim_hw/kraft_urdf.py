@@ -2,7 +2,7 @@
 
 The kinematics come from the DH rows :data:`teleop_core.kinematics.KRAFT_DH` only, through
 this module's own conversion (deliberately independent of ``teleop_core.kinematics.chain``, so
-that ``tests/test_kinematics_pybullet.py`` is a real cross-check). For Craig's modified DH
+that ``tests/sim/test_kinematics_pybullet.py`` is a real cross-check). For Craig's modified DH
 the joint ``i`` origin, from frame ``i−1`` to frame ``i`` at ``q_i = 0``, is
 
     ``T = RotX(α_{i−1}) · TransX(a_{i−1}) · TransZ(d_i) · RotZ(offset_i)``

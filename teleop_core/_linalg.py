@@ -2,7 +2,7 @@
 
 ``np.cross`` costs about 15 µs a call on this project's reference machine (it is written
 for broadcasting, not for 3-vectors); these explicit forms cost about 1-2 µs. They are
-checked against ``np.cross`` in tests/test_linalg.py.
+checked against ``np.cross`` in tests/core/test_linalg.py.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ The twin of :meth:`sim_hw.master_site.KraftMasterSim._substep_torque`'s numpy fo
 J_mᵀ (w_ext + g w_hand)``, with ``w_hand = [K (x_des − x) − D v; K_r 2 R δε̂ − D_r ω]``.
 The tool pose and Jacobian come from the double-precision model of the same DH table
 (teleop_core's ``kraft_master``), which pybullet's float32 link state matches to ~1e-7
-(tests/test_kinematics_pybullet.py).
+(tests/sim/test_kinematics_pybullet.py).
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ Each function is the compiled twin of a teleop_core function (named in its docst
 the same formula and the same conventions: scalar-last Euler parameters
 ``[ε1, ε2, ε3, ε4]``, frames in names, ``[v; ω]`` twists. Products are evaluated in a fixed
 order (sequential chain products instead of teleop_core's batched scan), so results agree
-with the numpy reference to round-off, not bit for bit (tests/test_kernels.py: 1e-12).
+with the numpy reference to round-off, not bit for bit (tests/core/test_kernels.py: 1e-12).
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ the torque limit last (a non-finite torque becomes a zero command).
 The numpy path (``MasterController.step`` / ``SlaveController.step``) is the readable
 reference; these kernels compute the same quantities for its default configuration (Euler
 parameters, no passivity layer, no virtual walls, no force feedback) and agree with it to
-round-off (tests/test_kernels.py). Each part names the numpy function it mirrors (the order
+round-off (tests/core/test_kernels.py). Each part names the numpy function it mirrors (the order
 of the tick: docs/equations.md, *The tick*):
 
 - :func:`_own_state`: ``SideController.own_state``;

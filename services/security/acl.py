@@ -1,6 +1,6 @@
 """An :class:`~services.security.policy.AccessPolicy` as Zenoh 1.x's ``access_control`` section.
 
-Verified on zenoh 1.10 by running (tests/test_security_processes.py and docs/security.md):
+Verified on zenoh 1.10 by running (tests/services/test_security_processes.py and docs/security.md):
 
 * On a router, ``ingress`` is what arrives from the remote subject, ``egress`` what the router
   sends to it. Publishing therefore needs ``put`` on ingress; subscribing needs

@@ -166,7 +166,7 @@ def apply_runtime(cfg: ZenohConfig) -> Iterator[None]:
     so a later session of another setting in the same process gets the first one. Only
     peers take it (what was measured: the cell on one machine); a router keeps Zenoh's
     pools (it serves many sessions: with one worker, a router of the three-router
-    deployment of tests/test_netns.py stopped reading its sockets, its worker blocked),
+    deployment of tests/system/test_netns.py stopped reading its sockets, its worker blocked),
     and so does a client of routers. The variable is removed again on leaving, so that the
     processes this one starts (a test's routers) do not inherit it.
     """

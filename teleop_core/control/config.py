@@ -31,7 +31,7 @@ class ControlConfig(BaseModel):
     #: Preload per joint as a fraction of its torque limit. The paper used 10%, and 5% on
     #: wrist pitch and yaw "to avoid a chattering at the switching line"; the PLF here has a
     #: linear blend zone around zero instead of a switch, so the wrist gets the full 10% that
-    #: its drive deadband needs (no chatter: tests/test_closed_loop.py).
+    #: its drive deadband needs (no chatter: tests/sim/test_closed_loop.py).
     preload_fractions: tuple[float, float, float, float, float, float] = (
         0.10, 0.10, 0.10, 0.10, 0.10, 0.0,
     )

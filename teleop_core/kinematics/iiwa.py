@@ -1,7 +1,7 @@
 """The 7-DOF slave: the KUKA LBR iiwa 14 of pybullet_data's ``kuka_iiwa/model.urdf``.
 
 The joint origins and axes below are that URDF's, transcribed (teleop_core reads no files);
-``tests/test_kinematics_pybullet.py`` checks them against pybullet's own FK and Jacobian.
+``tests/sim/test_kinematics_pybullet.py`` checks them against pybullet's own FK and Jacobian.
 Every joint turns about its frame's z axis; URDF ``rpy`` is fixed-axis roll-pitch-yaw,
 ``R = Rz(yaw) Ry(pitch) Rx(roll)``. The tool frame is the frame of the last link
 (``lbr_iiwa_link_7``); the elbow is the origin of joint 4's frame, for the redundancy
