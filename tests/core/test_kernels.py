@@ -184,10 +184,12 @@ def test_master_site_substep_matches_the_numpy_reference(fq, fqd, tau_cmd, axis,
                                                          push):
     """The compiled friction + hand torque of one physics step against the numpy form with
     pybullet's Jacobian and tool pose (float32 inside: 1e-5 relative)."""
-    arm = _master_site()
+    arm = _master_site()  # shared between examples: its state is set first, from q and qd
     q, qd = _q(arm.model, fq), np.asarray(fqd)
+    for i, v in enumerate(q):  # the state the substep sees
+        arm._client.resetJointState(arm._body, arm._joints[i], float(v), float(qd[i]))
     arm.write(np.asarray(tau_cmd))
-    p, eps = arm.tool_pose()
+    p, eps = arm.tool_pose()  # at q: the hand's target is `angle` away from the tool
     n = np.linalg.norm(axis)
     rotvec = axis / n * angle if n > 1e-9 else np.zeros(3)
     target_eps = (Rotation.from_rotvec(rotvec) * Rotation.from_quat(eps)).as_quat()
@@ -195,8 +197,6 @@ def test_master_site_substep_matches_the_numpy_reference(fq, fqd, tau_cmd, axis,
     if grip == 0.0:
         arm.release_hand()
     arm.set_external_wrench(np.array([3.0, -2.0, 1.0, 0.1, 0.2, -0.1]) if push else np.zeros(6))
-    for i, v in enumerate(q):  # the state the substep sees
-        arm._client.resetJointState(arm._body, arm._joints[i], float(v), float(qd[i]))
     compiled = arm._substep_torque(q, qd)
     hand = arm.hand_wrench
     reference = arm._substep_torque_numpy(q, qd)
