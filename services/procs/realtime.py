@@ -10,7 +10,7 @@ Zenoh's threads at nice −10, and the recorder stepping aside to nice 10):
 - ``cpu_dma_latency_us``: hold ``/dev/cpu_dma_latency`` at this value for the life of the
   process (what ``cyclictest`` does). At 0 the idle CPUs poll instead of halting; on the
   2-core VM a 1 ms sleep otherwise makes the next tick of a hardware node cost 1.4-2.5× a
-  warm one (the halted vCPU comes back cold), docs/performance.md "Cold ticks". The price
+  warm one (the halted vCPU comes back cold), docs/performance.md "Realtime settings". The price
   is power: idle CPUs spin while the request is held.
 - ``cpu_affinity``: ``"by_site"`` (default) puts the master site's two processes on the
   first CPU and the slave site's on the second (where there are two); or per service, the

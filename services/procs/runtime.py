@@ -50,7 +50,7 @@ class Inbox:
     - *polled* (``source`` a :class:`~services.transport.PolledSubscription`, what
       :meth:`ServiceRuntime.inbox` builds in realtime): Zenoh keeps the samples and the loop thread
       decodes them when it calls :meth:`take`, :meth:`drain` or :meth:`wait` — no callback
-      thread, no GIL hand-over per sample (docs/performance.md, "The receive path");
+      thread, no GIL hand-over per sample (docs/performance.md, "Realtime settings");
     - *callback* (``source=None``, lockstep): the inbox is itself the sink of a Zenoh
       callback.
 
