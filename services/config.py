@@ -192,8 +192,8 @@ class RecorderConfig(BaseModel):
     #: Where the recorder takes the telemetry from: ``"direct"``, the services' own
     #: ``<side>/telemetry/<service>`` keys (a recorder on its own, e.g. ``teleop up``), or
     #: ``"relay"``, the copy the orchestrator of ``run_cell`` re-publishes on
-    #: ``system/telemetry/relay/all``, so that each loop sends every batch once
-    #: (a second direct consumer cost the controllers 40-70 % more missed periods).
+    #: ``system/telemetry/relay/all``, so that each loop sends every batch once (a second
+    #: direct consumer costs the controllers missed periods: docs/recording.md).
     telemetry: Literal["direct", "relay"] = "direct"
     #: The cells one recorder records, each into a recording of its own (id
     #: ``<recording_id>-<cell>``, file ``<rrd dir>/<cell>/<rrd name>``: services/procs/

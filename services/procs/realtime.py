@@ -8,15 +8,14 @@ Zenoh's threads at nice −10, and the recorder stepping aside to nice 10):
   deployment would do. All four loops get it (a FIFO hardware loop beside a normal
   controller starves the controller; docs/performance.md).
 - ``cpu_dma_latency_us``: hold ``/dev/cpu_dma_latency`` at this value for the life of the
-  process (what ``cyclictest`` does). At 0 the idle CPUs poll instead of halting; on the
-  2-core VM a 1 ms sleep otherwise makes the next tick of a hardware node cost 1.4-2.5× a
-  warm one (the halted vCPU comes back cold), docs/performance.md "Realtime settings". The price
-  is power: idle CPUs spin while the request is held.
+  process (what ``cyclictest`` does). At 0 the idle CPUs poll instead of halting, so a
+  loop does not wake from its sleep on a cold vCPU (docs/performance.md, "Realtime
+  settings"). The price is power: idle CPUs spin while the request is held.
 - ``cpu_affinity``: ``"by_site"`` (default) puts the master site's two processes on the
   first CPU and the slave site's on the second (where there are two); or per service, the
   CPUs its threads may run on (``{"slave": [1], ...}``). A site's hardware and controller
   take turns within a tick, so on one core they share one cache and never wait for each
-  other's core; misses of the controllers fell from 3-8 % to 0.3-1 % (docs/performance.md).
+  other's core (docs/performance.md, "Realtime settings").
 """
 
 from __future__ import annotations
@@ -116,9 +115,9 @@ ZENOH_THREAD_NICE = -10
 #: With a FIFO loop, Zenoh's threads run FIFO this many levels from it, by site link
 #: (``transport.site_link``). On ``"unix"`` Zenoh carries only what crosses sites (poses,
 #: the site clock, telemetry): one level above the loop, the poses never wait for a busy
-#: loop (below it, a site at the limit of its CPU held the poses back for 0.5-2.4 s; above
-#: it, ≤ 66 ms; docs/performance.md). On ``"zenoh"`` every joint state and torque passes
-#: the threads too: ten levels below, as above it each tick was ~50 % dearer.
+#: loop. On ``"zenoh"`` every joint state and torque passes the threads too: ten levels
+#: below, so that they do not preempt the loop mid-tick (docs/performance.md, "Realtime
+#: settings").
 ZENOH_LEVELS_FROM_LOOP = {"unix": 1, "zenoh": -10}
 
 
@@ -134,9 +133,9 @@ def _favour_zenoh_threads(fifo_priority: int | None) -> None:
     """Zenoh's threads carry the samples in and out. Beside a FIFO loop they run FIFO
     (:func:`zenoh_thread_priority`), so that nothing outside the realtime set delays a
     control sample: the kernel's autogroups give every other session as much CPU as this
-    one whatever its nice value, and a niced CPU-bound process elsewhere delayed the cell's
-    poses by ~200 ms with the threads at nice −10 (docs/performance.md). Without a FIFO
-    loop: nice −10."""
+    one whatever its nice value, so a niced CPU-bound process elsewhere can delay the
+    cell's poses (docs/performance.md, "Realtime settings"). Without a FIFO loop: nice
+    −10."""
     for tid, comm in _threads():
         if comm.startswith(("app-", "rx-", "tx-", "acc-", "net-")):
             try:

@@ -172,9 +172,9 @@ class Inbox:
             self._source.wake()
 
 
-#: Telemetry rows per batch in realtime. Batches of 100 rows (24 kB) made the controllers
-#: miss 0.6-1.3 % of their periods on the 2-core machine, 10 rows 0.3-0.5 %; without any
-#: telemetry 0.2-0.4 % (docs/performance.md). Lockstep keeps 100 (fewer messages).
+#: Telemetry rows per batch in realtime: a large batch is one long flush that makes the
+#: controllers miss periods (docs/performance.md, "Realtime settings"). Lockstep keeps 100
+#: (fewer messages).
 REALTIME_TELEMETRY_BATCH = 10
 
 #: How often the runtime's waker thread checks for polled waits that have timed out.
@@ -182,10 +182,9 @@ WAKER_PERIOD_S = 0.01
 
 
 #: Zenoh's transmission queue for a realtime loop service (the user's ``json5_overrides``
-#: win). Zenoh's defaults are 2 batches per priority and, when they are full, a DROP put
-#: waits 1 ms before it drops: a loop's put then blocked 1-3 ms whenever Zenoh's worker had
-#: not run for a while. With 8 batches for REAL_TIME and 100 µs, two 10 000-tick realtime
-#: runs gave the controllers 0.21-0.78 % misses against 0.53-1.63 % (docs/performance.md).
+#: win). With Zenoh's defaults (2 batches per priority; a DROP put into a full queue waits
+#: 1 ms) a loop's put blocked whenever Zenoh's worker had not run for a while; 8 batches
+#: for REAL_TIME and 100 µs keep the put short (docs/performance.md, "Realtime settings").
 REALTIME_TX_QUEUE = {
     "transport/link/tx/queue/size/real_time": 8,
     "transport/link/tx/queue/congestion_control/drop/wait_before_drop": 100,

@@ -14,9 +14,9 @@ __all__ = ["RESEND_S", "LoopStats", "Pacer"]
 #: never stalls the run. Receivers pick messages by tick, so a re-sent one changes nothing.
 RESEND_S = 0.05
 
-#: Sleep until this long before a deadline, then spin. Zero (sleep only) by default: on the
-#: 2-core reference machine a 150 µs spin cost ~0.09 core per loop and made the p99 period
-#: error worse (535-570 µs against 300-340 µs sleeping; docs/performance.md).
+#: Sleep until this long before a deadline, then spin. Zero (sleep only) by default: a spin
+#: costs CPU that the loops of a site share, and it made the period error worse
+#: (docs/performance.md, "Realtime settings").
 SPIN_NS = 0
 
 

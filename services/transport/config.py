@@ -24,10 +24,10 @@ __all__ = ["ENDPOINT_PROTOCOLS", "SINGLE_WORKER_RUNTIME", "ZenohConfig", "apply_
            "to_zenoh_config", "validate_endpoint"]
 
 #: ``ZENOH_RUNTIME`` for ``runtime="single_worker"``: every internal pool of Zenoh (tx, rx,
-#: acceptor, net) handed over to one app runtime with one worker thread. On the 2-core
-#: machine a paced ping-pong then costs 97-119 µs of CPU per round trip against 134-163 µs
-#: with Zenoh's default pools, RTT p50 100-174 against 204-269 µs: a sample no longer hops
-#: between tx, rx and acceptor threads (``python -m services.bench.zenoh_raw --runtime``).
+#: acceptor, net) handed over to one app runtime with one worker thread: a sample no longer
+#: hops between tx, rx and acceptor threads, which costs less CPU and time per message
+#: (docs/performance.md, "Realtime settings"; ``python -m services.bench.zenoh_raw
+#: --runtime``).
 SINGLE_WORKER_RUNTIME = ("(app: (worker_threads: 1), tx: (handover: app), rx: (handover: app),"
                          " acc: (handover: app), net: (handover: app))")
 

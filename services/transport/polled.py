@@ -2,10 +2,9 @@
 
 A subscription with a Python callback costs a thread hop per sample: zenoh-python runs
 the callback on a Python thread of its own, which has to be woken and has to take the GIL
-from the control loop (docs/performance.md, "Realtime settings": 160-170 µs of CPU per
-ping-pong round trip against 100-135 µs polled). Here Zenoh stores the samples in a
-bounded ring (``zenoh.handlers.RingChannel``: when full, the oldest sample goes, the
-network thread never blocks) and the loop takes them when it wants them:
+from the control loop (docs/performance.md, "Realtime settings"). Here Zenoh stores the
+samples in a bounded ring (``zenoh.handlers.RingChannel``: when full, the oldest sample
+goes, the network thread never blocks) and the loop takes them when it wants them:
 
 - :meth:`try_recv` never blocks (``None`` when empty);
 - :meth:`recv` blocks with the GIL released until a sample arrives or somebody calls

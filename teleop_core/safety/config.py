@@ -21,17 +21,16 @@ class SafetyConfig(BaseModel):
     * ``fade_ticks``: the master's coupling fades from its gain to 0 over this (FADE,
       CLUTCH), slowly at first (``g0 (1 − (n/fade_ticks)²)``). 100: a 60 ms stall in contact
       (40 ticks of FADE) then keeps 84 % of the gain and the pushing operator's handle moves
-      0.3-0.4 mm; with the earlier linear fade over 50 it kept 20 %, the handle moved 1.5 mm
-      by the stall's end and the push was lost to a re-index (docs/faults.md §6).
+      0.3-0.4 mm, within the re-index tolerance, so the push comes back (docs/faults.md §6).
     * ``ramp_ticks``: the coupling ramps from 0 to full over this at an engagement; a resumed
       master's gain climbs back at the same rate.
     * ``confirm_ticks``: an engaged master fades if the slave has not engaged by then.
     * ``recover_ticks``: the peer must be fresh for this many consecutive ticks before the
       master leaves FADE or the slave leaves HOLD (hysteresis). 20, as long as the watchdog
       waits before declaring it stale: twice the 9-10 fresh ticks seen between two HOLDs of
-      one cluster of realtime delivery stalls (docs/performance.md §5), which it merges into
-      one; it delays a re-engagement by 20 ms, well inside the 300 ms in which a short
-      stall's push must be back (the library's stall scenarios: back after 203 ms).
+      one cluster of realtime delivery stalls, which it merges into one; it delays a
+      re-engagement by 20 ms, well inside the 300 ms in which a short stall's push must be
+      back (the library's stall scenarios: back after 203 ms).
     * ``engage_tolerance_m``/``_eps``: the slave engages only within this of the master (of
       zero error, or of the error it had when it entered HOLD).
     * ``reindex_tolerance_m``/``_eps``: after an outage the master keeps its mapping, and

@@ -219,8 +219,7 @@ class SafetyMachine:
 
         * while the mapping may be kept, down ``g0 (1 − (n/fade_ticks)²)``: a fade that
           starts slowly and keeps most of the force through a short outage (84 % after 40
-          ticks at the default 100, where the linear fade over 50 kept 20 % and let a
-          pushing operator's handle lurch 1.5 mm), and in FADE back up ``min(1, g0 +
+          ticks at the default 100), and in FADE back up ``min(1, g0 +
           n/ramp_ticks)`` on ticks with a fresh slave pose;
         * once it cannot (the master moved beyond the tolerance, the slave never confirmed,
           a clutch), out ``g0 (1 − n/recover_ticks)``: the coupling is off by the time the
