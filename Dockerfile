@@ -28,6 +28,7 @@ RUN python -c "import tomllib; print('\n'.join(tomllib.load(open('pyproject.toml
     && rm /tmp/requirements.txt
 COPY README.md ./
 COPY teleop_core ./teleop_core
+COPY teleop_wire ./teleop_wire
 COPY teleop_kernels ./teleop_kernels
 COPY sim_hw ./sim_hw
 COPY teleop_records ./teleop_records

@@ -20,7 +20,7 @@ from services.button_priority import BUTTON_PRIORITY
 from services.procs.realtime import try_realtime_priority
 from services.transport import Transport
 from services.wire import StreamPublisher
-from teleop_core.messages import DecodeError, EStop, EStopState, decode
+from teleop_wire import DecodeError, EStop, EStopState, decode
 
 __all__ = ["CLEAR_RESEND_S", "HARDWARE", "RESEND_S", "Acknowledgements", "estop_command"]
 

@@ -27,7 +27,7 @@ from rich.table import Table
 from services.deploy.collect import telemetry_pattern
 from services.telemetry import LOOP_FIELD, TelemetryBatch, decode_batch
 from services.transport import Transport
-from teleop_core.messages import SafetyState
+from teleop_core.safety.states import SafetyState
 
 __all__ = ["ServiceStatus", "StatusBoard", "watch"]
 

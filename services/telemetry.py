@@ -28,10 +28,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sim_hw.scenarios import PHASES
-from teleop_core.messages import SCHEMA_VERSION, DecodeError
-from teleop_core.messages.layout import HEADER, HEADER_SIZE, MAGIC, TYPE_TELEMETRY
-from teleop_core.messages.wire_header import read_header
 from teleop_records.records import Records, Transition, record_fields
+from teleop_wire import SCHEMA_VERSION, DecodeError
+from teleop_wire.binary import HEADER, HEADER_SIZE, MAGIC, TYPE_TELEMETRY, read_header
 
 __all__ = [
     "LOOP_FIELD",

@@ -1,6 +1,6 @@
 """Node values ↔ wire messages, and per-stream publishers that number their messages.
 
-The hot path builds messages with :func:`teleop_core.messages.wire_header.construct` (no
+The hot path builds messages with :func:`teleop_wire.header.construct` (no
 pydantic re-validation: the values come from our own nodes and are checked by every
 receiver). Every stream has its own ``seq`` starting at 1 and its sender's id.
 """
@@ -14,7 +14,7 @@ import numpy as np
 from services.nodes.samples import PoseSample
 from teleop_core.control import PoseTwist
 from teleop_core.control.joint_impedance import JointImpedance
-from teleop_core.messages import (
+from teleop_wire import (
     SCHEMA_VERSION,
     JointState,
     JointStateFlags,
@@ -25,7 +25,7 @@ from teleop_core.messages import (
     TorqueMode,
     encode,
 )
-from teleop_core.messages.wire_header import construct
+from teleop_wire.header import construct
 
 __all__ = ["StreamPublisher", "joint_state_msg", "pose_msg", "sample_of", "torque_msg"]
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from teleop_core.euler_params import relative_batch
 from teleop_core.kinematics.chain import ChainModel
-from teleop_core.messages import SafetyState
+from teleop_core.safety.states import SafetyState
 
 __all__ = ["MetricsContext", "compute_metrics", "engaged_mask", "orientation_errors"]
 

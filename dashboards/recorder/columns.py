@@ -13,8 +13,8 @@ import numpy as np
 import rerun as rr
 
 from dashboards.recorder import paths
-from teleop_core.messages import SafetyState
 from teleop_core.metrics import engaged_mask, orientation_errors
+from teleop_core.safety.states import SafetyState
 
 __all__ = [
     "derived_columns",

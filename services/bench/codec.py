@@ -17,7 +17,7 @@ from collections.abc import Callable
 import numpy as np
 
 from services.bench.result import entry
-from teleop_core.messages import (
+from teleop_wire import (
     JointState,
     LoopStats,
     PeerCommand,

@@ -42,7 +42,7 @@ from services.transport import Transport, ZenohConfig
 from services.transport.ports import free_port
 from services.wire import StreamPublisher, pose_msg
 from sim_hw.slave_site import SLAVE_HOME_Q
-from teleop_core.messages import SafetyState, decode
+from teleop_wire import SafetyState, decode
 
 __all__ = ["COMPUTE_TARGET_US", "HOP_TARGET_FACTOR", "bench", "measure"]
 

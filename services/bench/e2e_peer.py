@@ -1,7 +1,7 @@
 """The slave side of the end-to-end latency benchmark (``python -m services.bench.e2e_peer``).
 
 Runs the slave controller's real receive → compute → send path, triggered by each master
-pose: the service runtime's inbox (Zenoh callback → :func:`teleop_core.messages.receive`:
+pose: the service runtime's inbox (Zenoh callback → :func:`teleop_wire.receive`:
 decode, stream filter, counters → mailbox), :func:`services.wire.sample_of`, the
 :class:`~services.nodes.SlaveControlNode` step (safety machine, gravity model, law, limits),
 :func:`services.wire.torque_msg` + encode + ``put`` on ``slave/hw/torque_cmd`` (control QoS),
@@ -28,7 +28,7 @@ from services.nodes import build
 from services.procs.runtime import ServiceRuntime
 from services.wire import StreamPublisher, pose_msg, sample_of, torque_msg
 from sim_hw.slave_site import SLAVE_HOME_Q
-from teleop_core.messages import PeerPose, encode
+from teleop_wire import PeerPose, encode
 
 __all__ = ["main"]
 

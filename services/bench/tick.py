@@ -29,7 +29,7 @@ from services.bench.result import entry, percentiles_us
 from services.config import load_config
 from services.local import run_reference
 from services.nodes import build
-from teleop_core.messages import SafetyState
+from teleop_core.safety.states import SafetyState
 
 __all__ = ["MASTER_TARGET_US", "SLAVE_TARGET_US", "bench", "measure"]
 

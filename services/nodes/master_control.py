@@ -10,8 +10,8 @@ from services.nodes.samples import ControllerOutput, PoseSample
 from teleop_core import euler_params as ep
 from teleop_core.control import MasterController
 from teleop_core.mapping import pose_distance
-from teleop_core.messages import SafetyState
 from teleop_core.safety.state_machine import SafetyMachine
+from teleop_core.safety.states import SafetyState
 
 __all__ = ["MasterControlNode"]
 

@@ -8,8 +8,8 @@ import numpy as np
 
 from teleop_core.control import ControlTick, PoseTwist
 from teleop_core.control.joint_impedance import JointImpedance
-from teleop_core.messages import SafetyState
 from teleop_core.safety.state_machine import SafetyDecision
+from teleop_core.safety.states import SafetyState
 
 __all__ = ["ControllerOutput", "PoseSample"]
 

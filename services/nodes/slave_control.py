@@ -9,9 +9,9 @@ import numpy as np
 from services.nodes.samples import ControllerOutput, PoseSample
 from teleop_core.control import SlaveController
 from teleop_core.control.joint_impedance import task_impedance
-from teleop_core.messages import SafetyState
 from teleop_core.safety.equilibrium import equilibrium_error
 from teleop_core.safety.state_machine import SafetyMachine
+from teleop_core.safety.states import SafetyState
 
 __all__ = ["SlaveControlNode"]
 

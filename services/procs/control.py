@@ -28,8 +28,8 @@ from services.procs.runtime import ServiceRuntime
 from services.procs.site_clock import RealtimeAge
 from services.procs.timing import RESEND_S, LoopStats
 from services.wire import pose_msg, sample_of, torque_msg
-from teleop_core.messages import JointState, JointStateFlags, PeerPose, SiteClock
 from teleop_records.records import passivity_row
+from teleop_wire import JointState, JointStateFlags, PeerPose, SiteClock
 
 __all__ = ["main"]
 

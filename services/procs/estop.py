@@ -6,11 +6,11 @@ master's motors go to zero torque) whatever torque commands arrive, and it sets
 ``JointStateFlags.ESTOP`` in its joint states, which puts its controller's safety machine
 in ESTOP (re-engagement afterwards goes through ALIGNING/HOLD: no jump).
 
-- A **press** latches at once: any well-formed :class:`~teleop_core.messages.EStop` with
+- A **press** latches at once: any well-formed :class:`~teleop_wire.EStop` with
   ``press`` on ``operator/estop`` (the ACL decides who may publish there), or the
   timeline's ``estop`` entry at its tick. Pressing again changes nothing.
 - A **clear** must name the current latch (its random id, reported in
-  :class:`~teleop_core.messages.EStopState`): a replayed or stale clear does nothing. It is
+  :class:`~teleop_wire.EStopState`): a replayed or stale clear does nothing. It is
   accepted only when both arms are at rest — this one's largest |q̇| below
   ``run.estop_rest_speed_rad_per_s``, and the other site's too (lockstep: its joint state
   of the previous tick; realtime: its latest report, at most ``PEER_REPORT_MAX_AGE_S``
@@ -29,7 +29,7 @@ import time
 import numpy as np
 
 from services.faults.estop_entry import EStopEntry
-from teleop_core.messages import DecodeError, EStop, EStopState, decode
+from teleop_wire import DecodeError, EStop, EStopState, decode
 
 __all__ = ["PEER_REPORT_MAX_AGE_S", "REPORT_EVERY_TICKS", "EStopLatch", "HardwareEStop"]
 

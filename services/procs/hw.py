@@ -35,7 +35,7 @@ from services.procs.timing import RESEND_S, LoopStats, Pacer
 from services.telemetry import phase_code
 from services.wire import joint_state_msg
 from teleop_core.control.joint_impedance import JointImpedance
-from teleop_core.messages import JointState, TorqueCommand, TorqueMode
+from teleop_wire import JointState, TorqueCommand, TorqueMode
 
 __all__ = ["main"]
 

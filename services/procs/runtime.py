@@ -25,7 +25,7 @@ from services.transport.site_link import (
     socket_path,
 )
 from services.wire import StreamPublisher
-from teleop_core.messages import RejectionCounters, StreamFilter, receive
+from teleop_wire import RejectionCounters, StreamFilter, receive
 
 __all__ = ["Inbox", "LockstepStuck", "ServiceRuntime"]
 

@@ -6,7 +6,7 @@ tick counters are offset by however long each process took to start (1.3 s was s
 timeline entry written for tick 3500 of the master's messages then falls at the slave's
 tick 4800, and the records of the two sites do not line up.
 
-The agreement, on the ``<side>/clock`` stream (:class:`~teleop_core.messages.SiteClock`):
+The agreement, on the ``<side>/clock`` stream (:class:`~teleop_wire.SiteClock`):
 
 1. once every service is present, each hardware proposes ``now + lead`` on the wall clock
    (``CLOCK_REALTIME``, which NTP or PTP keeps the same across machines), rounded up to a
@@ -26,7 +26,7 @@ import logging
 import time
 from dataclasses import dataclass
 
-from teleop_core.messages import SiteClock
+from teleop_wire import SiteClock
 
 __all__ = ["ANNOUNCE_S", "EpochAgreement", "RealtimeAge", "SiteClockSync", "first_tick"]
 

@@ -14,7 +14,7 @@ from pydantic import NonNegativeFloat, NonNegativeInt, model_validator
 from services.faults.timing import one_of, to_ticks
 from services.scenario.assert_base import AssertionResult, Base
 from teleop_core.kinematics import kraft_master, slave_arm
-from teleop_core.messages import SafetyState
+from teleop_core.safety.states import SafetyState
 
 __all__ = ["AllFinite", "EngageSteps", "FadeWithin", "HoldWithin", "ReengagedWithin", "StateAtEnd",
            "TorqueWithinLimits", "Transitions"]

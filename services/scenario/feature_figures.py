@@ -16,7 +16,7 @@ from dashboards.plots import new_figure, save_png
 from services.config import load_config
 from services.local import run_reference
 from services.scenario import load_scenario
-from teleop_core.messages import SafetyState
+from teleop_core.safety.states import SafetyState
 
 __all__ = ["clutch_figure", "main", "virtual_wall_figure"]
 

@@ -55,8 +55,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from teleop_core.messages.safety_state import SafetyState
 from teleop_core.safety.config import SafetyConfig
+from teleop_core.safety.states import SafetyState
 
 __all__ = ["SafetyConfig", "SafetyDecision", "SafetyMachine"]
 

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from teleop_core.messages import (
+from teleop_wire import (
     DECODE_REASONS,
     DecodeError,
     JointState,
@@ -29,7 +29,7 @@ from teleop_core.messages import (
     decode,
     encode,
 )
-from teleop_core.messages.layout import MAGIC
+from teleop_wire.binary import MAGIC
 from tests.core.test_messages import VALID
 
 

@@ -17,7 +17,7 @@ from services.faults.models import BurstLoss, Corrupt, Duplicate, Jitter, Loss, 
 from services.faults.plan import StreamPlan
 from services.faults.rng import draw_key, uniform, uniforms
 from services.procs.runtime import Inbox
-from teleop_core.messages import (
+from teleop_wire import (
     DecodeError,
     PeerPose,
     RejectionCounters,

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from teleop_core.messages import (
+from teleop_wire import (
     PeerPose,
     RejectionCounters,
     SafetyState,

@@ -4,11 +4,13 @@ statement, at a module's top or inside a function)."""
 from __future__ import annotations
 
 import ast
+import sys
 from pathlib import Path
 
 #: The repository: the nearest parent holding pyproject.toml (wherever this file is moved).
 ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").exists())
-PACKAGES = ("teleop_core", "teleop_kernels", "sim_hw", "teleop_records", "services", "dashboards")
+PACKAGES = ("teleop_core", "teleop_wire", "teleop_kernels", "sim_hw", "teleop_records", "services",
+            "dashboards")
 
 
 def _module(path: Path) -> str:
@@ -27,6 +29,17 @@ def _imports(path: Path) -> set[str]:
             out.add(node.module)
             out.update(f"{node.module}.{a.name}" for a in node.names)
     return {m for m in out if m.split(".")[0] in PACKAGES and m in GRAPH}
+
+
+def _top_level(path: Path) -> set[str]:
+    """The top-level names of every package or module ``path`` imports (absolute imports)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            out.update(a.name.split(".")[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.add(node.module.split(".")[0])
+    return out
 
 
 def _graph() -> dict[str, Path]:
@@ -53,6 +66,19 @@ def _closure(start: str) -> set[str]:
         todo.extend(".".join(parts[:i]) for i in range(1, len(parts)))
         todo.extend(IMPORTS.get(name, ()))
     return seen
+
+
+def test_the_core_imports_no_other_package_of_the_project():
+    for name, deps in IMPORTS.items():
+        if _in(name, "teleop_core"):
+            assert {d for d in deps if not _in(d, "teleop_core")} == set(), name
+
+
+def test_the_wire_protocol_imports_only_numpy_pydantic_and_the_core():
+    allowed = {"numpy", "pydantic", "pydantic_core", "teleop_core", "teleop_wire"}
+    for name, path in GRAPH.items():
+        if _in(name, "teleop_wire"):
+            assert _top_level(path) - allowed - sys.stdlib_module_names == set(), name
 
 
 def test_the_leaf_imports_neither_services_nor_dashboards():

@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
-from teleop_core.messages import (
+from teleop_wire import (
     DECODE_REASONS,
     DEFAULT_LIMITS,
     DecodeError,
@@ -32,7 +32,7 @@ from teleop_core.messages import (
     encode,
     reason_of,
 )
-from teleop_core.messages.wire_header import construct
+from teleop_wire.header import construct
 
 ROUND_TRIP = settings(deadline=None, max_examples=150)
 

@@ -12,8 +12,8 @@ import itertools
 import pytest
 from pydantic import ValidationError
 
-from teleop_core.messages import SafetyState as S
 from teleop_core.safety.state_machine import SafetyConfig, SafetyMachine
+from teleop_core.safety.states import SafetyState as S
 from tests.support.safety_legacy import LegacyMachine
 
 CFG = SafetyConfig(stale_ticks=5, fade_ticks=10, ramp_ticks=20, confirm_ticks=50,

@@ -11,8 +11,8 @@ import numpy as np
 from services.nodes.master_control import MasterControlNode
 from services.nodes.samples import PoseSample
 from teleop_core.control.pose import PoseTwist
-from teleop_core.messages import SafetyState as S
 from teleop_core.safety.state_machine import SafetyConfig, SafetyMachine
+from teleop_core.safety.states import SafetyState as S
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 

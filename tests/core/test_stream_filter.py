@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from teleop_core.messages import (
+from teleop_wire import (
     DECODE_REASONS,
     FILTER_REASONS,
     REASONS,
@@ -318,7 +318,7 @@ def test_a_confirmed_forged_burst_is_taken_back_by_the_live_stream(kind, burst):
 
 
 def test_the_gap_bounds_and_the_confirmation_are_what_the_protocol_says():
-    from teleop_core.messages.filter import CONFIRM_MESSAGES, MAX_SEQ_GAP, MAX_STAMP_GAP_NS
+    from teleop_wire.filter import CONFIRM_MESSAGES, MAX_SEQ_GAP, MAX_STAMP_GAP_NS
 
     assert (MAX_SEQ_GAP, MAX_STAMP_GAP_NS, CONFIRM_MESSAGES) == (5000, 500_000_000, 5)
     f = live_filter()

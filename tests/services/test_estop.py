@@ -21,7 +21,7 @@ from services.orchestrator import run_cell
 from services.procs.estop import EStopLatch
 from services.transport import Transport, ZenohConfig
 from services.wire import StreamPublisher
-from teleop_core.messages import DecodeError, EStop, EStopState, decode, encode
+from teleop_wire import DecodeError, EStop, EStopState, decode, encode
 from tests.support.configs import unique_prefix
 
 # --------------------------------------------------------------------------- the rule

@@ -21,7 +21,7 @@ from services.procs.runtime import Inbox
 from services.wire import StreamPublisher, joint_state_msg, pose_msg, torque_msg
 from teleop_core import euler_params as ep
 from teleop_core.control import PoseTwist
-from teleop_core.messages import (
+from teleop_wire import (
     JointState,
     PeerPose,
     RejectionCounters,
@@ -29,7 +29,7 @@ from teleop_core.messages import (
     TorqueCommand,
     encode,
 )
-from teleop_core.messages.filter import CONFIRM_MESSAGES
+from teleop_wire.filter import CONFIRM_MESSAGES
 from tests.support.configs import unique_prefix
 
 SETTINGS = settings(max_examples=20_000, deadline=None,
@@ -196,7 +196,7 @@ def _inject(config, hub: str, stream: str, done: list, errors: list):
     import threading as _threading
 
     from services.transport import Transport, ZenohConfig
-    from teleop_core.messages import decode
+    from teleop_wire import decode
 
     side, name = stream.split("/", 1)
 

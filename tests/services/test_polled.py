@@ -17,7 +17,7 @@ import pytest
 from services.procs.runtime import Inbox
 from services.transport import FifoMailbox, Transport, ZenohConfig
 from services.wire import StreamPublisher, torque_msg
-from teleop_core.messages import RejectionCounters, TorqueCommand
+from teleop_wire import RejectionCounters, TorqueCommand
 from tests.support.configs import unique_prefix
 from tests.support.transport_fixtures import EVENT_TIMEOUT_S, loopback_endpoint
 

@@ -1,5 +1,5 @@
 """docs/protocol.md and the bytes agree: a decoder written from the document alone
-(this file imports nothing of ``teleop_core.messages`` nor ``services.telemetry``) decodes
+(this file imports nothing of ``teleop_wire`` nor ``services.telemetry``) decodes
 every sample of a captured real run, lockstep (all streams on Zenoh) and realtime (the site
 clock; the site-local pair is on the site link there).
 

@@ -16,7 +16,7 @@ from dashboards.recorder import paths
 from dashboards.recorder.sink import RerunSink
 from dashboards.recorder.sinks import SinkProcesses
 from services.transport.ports import free_port
-from teleop_core.messages import SafetyState
+from teleop_core.safety.states import SafetyState
 from teleop_records.records import Records
 from teleop_records.sink_config import SinkConfig
 

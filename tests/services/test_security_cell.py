@@ -66,7 +66,7 @@ def _intrude(certs: Path, endpoint: str, prefix: str, stop: threading.Event) -> 
     from services.nodes.samples import PoseSample
     from services.wire import StreamPublisher, pose_msg, torque_msg
     from teleop_core.control import PoseTwist
-    from teleop_core.messages import SafetyState
+    from teleop_core.safety.states import SafetyState
 
     config = ZenohConfig(mode="client", connect=[endpoint], prefix=prefix,
                          json5_overrides=tls_identity_overrides(certs, "recorder"))

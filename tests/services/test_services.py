@@ -14,7 +14,7 @@ import pytest
 
 from services.local import run_reference
 from services.orchestrator import run_cell
-from teleop_core.messages import SafetyState
+from teleop_core.safety.states import SafetyState
 from tests.support.configs import cell_config
 
 pytestmark = pytest.mark.timeout(240)

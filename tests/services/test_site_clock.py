@@ -13,7 +13,7 @@ import pytest
 
 from services.procs.site_clock import ANNOUNCE_S, EpochAgreement, first_tick
 from services.procs.timing import Pacer
-from teleop_core.messages import SiteClock
+from teleop_wire import SiteClock
 from tests.support.configs import unique_prefix
 
 P = 1_000_000  # 1 ms

@@ -20,7 +20,7 @@ from services.config import load_config
 from services.procs.runtime import Inbox, ServiceRuntime
 from services.transport.site_link import SiteLinkPublisher, SiteLinkSource, socket_path
 from services.wire import StreamPublisher, torque_msg
-from teleop_core.messages import RejectionCounters, TorqueCommand
+from teleop_wire import RejectionCounters, TorqueCommand
 from tests.support.configs import unique_prefix
 from tests.support.transport_fixtures import EVENT_TIMEOUT_S
 

@@ -17,7 +17,7 @@ from services.config import load_config
 from services.orchestrator import run_cell
 from services.status import StatusBoard
 from services.telemetry import LOOP_FIELD, TelemetryBatch
-from teleop_core.messages import SafetyState
+from teleop_core.safety.states import SafetyState
 from tests.support.configs import unique_prefix
 
 SERVICES = ("master", "master-hw", "slave", "slave-hw")

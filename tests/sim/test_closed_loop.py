@@ -10,8 +10,8 @@ import pytest
 
 from services.config import load_config
 from services.local import run_reference
-from teleop_core.messages import SafetyState
 from teleop_core.metrics import compute_metrics
+from teleop_core.safety.states import SafetyState
 from teleop_records.summary import build_summary, lyapunov_series, metrics_context
 
 IDEAL_MASTER = {"master_site.friction.enabled": False, "control.preload": False}

@@ -16,7 +16,7 @@ from services.wire import StreamPublisher, torque_msg
 from teleop_core.control.joint_impedance import JointImpedance, task_impedance
 from teleop_core.control.pose import PoseTwist
 from teleop_core.control.slave import SlaveController
-from teleop_core.messages import (
+from teleop_wire import (
     SCHEMA_VERSION,
     DecodeError,
     TorqueCommand,

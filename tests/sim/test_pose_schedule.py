@@ -29,7 +29,7 @@ def test_the_reference_holds_each_pose_for_one_period():
 
     from services.config import load_config
     from services.local import run_reference
-    from teleop_core.messages import SafetyState
+    from teleop_core.safety.states import SafetyState
 
     cfg = load_config(None, {"run": {"pose_period_ticks": 4, "max_ticks": 2000}}, environ={})
     rec = run_reference(cfg).records

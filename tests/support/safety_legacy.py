@@ -6,7 +6,7 @@ ESTOP, no gain. Not used by the project.
 
 from __future__ import annotations
 
-from teleop_core.messages import SafetyState as S
+from teleop_core.safety.states import SafetyState as S
 
 
 class LegacyMachine:

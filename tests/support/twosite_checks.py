@@ -14,7 +14,7 @@ import numpy as np
 
 from services.deploy.collect import Collector
 from services.local import run_reference
-from teleop_core.messages import SafetyState
+from teleop_core.safety.states import SafetyState
 from teleop_records.records import Records
 from teleop_records.summary import build_summary
 

@@ -7,32 +7,90 @@ are ``[force (N); torque (N·m)]`` in the arm's base frame; twists ``[v; ω]`` w
 base frame; quaternions scalar-last ``[ε1, ε2, ε3, ε4]`` (not normalised here: receivers
 normalise with ``_validate.as_unit_quaternion`` before use).
 
+Vectors are stored as read-only little-endian float64 numpy arrays (``dtype('<f8')``), so
+that the codec can write them with ``tobytes`` and the decoder can hand out views of the
+received buffer. The field types check the shape; finiteness and bounds are checked by the
+message's own validator (:mod:`teleop_wire.checks`), which the decoder shares.
+
 Pass other sanity bounds with ``Model.model_validate(data, context={"limits": limits})``.
 """
 
 from __future__ import annotations
 
 from functools import cache
-from typing import ClassVar
+from typing import Annotated, Any, ClassVar
 
 import numpy as np
-from pydantic import Field, ValidationInfo, field_validator, model_validator
+from pydantic import Field, GetCoreSchemaHandler, ValidationInfo, field_validator, model_validator
+from pydantic_core import core_schema
 
-from teleop_core.messages.checks import (
+from teleop_core.safety.states import SafetyState
+from teleop_wire.checks import (
+    DEFAULT_LIMITS,
+    SanityLimits,
     Segments,
     check_block,
     check_dof,
+    check_echo,
+    check_energy,
     check_flags,
     check_unit_quaternion,
 )
-from teleop_core.messages.errors import MessageValueError
-from teleop_core.messages.fields import F8, FloatVector, Vector3, Vector4, Vector6
-from teleop_core.messages.header import MAX_SEQ, MAX_STAMP_NS, MessageBase
-from teleop_core.messages.limits import DEFAULT_LIMITS, SanityLimits
-from teleop_core.messages.safety_state import SafetyState
-from teleop_core.messages.wire_enums import JointStateFlags, PeerCommand, TorqueMode, all_bits
+from teleop_wire.header import (
+    MAX_SEQ,
+    MAX_STAMP_NS,
+    JointStateFlags,
+    MessageBase,
+    PeerCommand,
+    TorqueMode,
+    all_bits,
+)
 
-__all__ = ["JointState", "PeerPose", "TorqueCommand"]
+__all__ = ["F8", "FloatVector", "JointState", "PeerPose", "TorqueCommand", "Vector3", "Vector4",
+           "Vector6"]
+
+#: The wire dtype of every float array.
+F8 = np.dtype("<f8")
+
+
+class _Float64Vector:
+    """pydantic annotation: a 1-D float64 vector, optionally of a fixed length."""
+
+    def __init__(self, length: int | None = None) -> None:
+        self.length = length
+
+    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler):
+        return core_schema.no_info_plain_validator_function(
+            self.validate,
+            serialization=core_schema.plain_serializer_function_ser_schema(
+                _to_list, when_used="json"
+            ),
+        )
+
+    def validate(self, value: Any) -> np.ndarray:
+        if isinstance(value, str | bytes):
+            raise ValueError("expected a sequence of numbers, got a string")
+        try:
+            arr = np.array(value, dtype=F8, copy=True)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"not a numeric vector ({exc})") from None
+        if arr.ndim != 1:
+            raise ValueError(f"expected a 1-D vector, got shape {arr.shape}")
+        if self.length is not None and arr.shape[0] != self.length:
+            raise ValueError(f"expected length {self.length}, got {arr.shape[0]}")
+        arr.flags.writeable = False
+        return arr
+
+
+def _to_list(arr: np.ndarray) -> list[float]:
+    return np.asarray(arr, dtype=np.float64).tolist()
+
+
+#: A float64 vector of any length (dof-sized arrays; the model checks the length).
+FloatVector = Annotated[np.ndarray, _Float64Vector()]
+Vector3 = Annotated[np.ndarray, _Float64Vector(3)]
+Vector4 = Annotated[np.ndarray, _Float64Vector(4)]
+Vector6 = Annotated[np.ndarray, _Float64Vector(6)]
 
 _ZERO6 = np.zeros(6, dtype=F8)
 _ZERO6.flags.writeable = False
@@ -200,14 +258,3 @@ class PeerPose(MessageBase):
         check_echo(self.echo_seq, self.echo_stamp_ns)
         return self
 
-
-def check_energy(energy_in_j: float) -> None:
-    """A cumulative energy is never negative (finiteness and the bound are checked before)."""
-    if not energy_in_j >= 0.0:
-        raise MessageValueError("out_of_range", f"energy_in_j = {energy_in_j!r} (must be >= 0)")
-
-
-def check_echo(echo_seq: int, echo_stamp_ns: int) -> None:
-    """``echo_seq == 0`` (nothing echoed yet) requires ``echo_stamp_ns == 0``."""
-    if echo_seq == 0 and echo_stamp_ns != 0:
-        raise MessageValueError("out_of_range", "echo_stamp_ns must be 0 when echo_seq is 0")

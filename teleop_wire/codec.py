@@ -1,38 +1,36 @@
 """``encode(msg) -> bytes`` and ``decode(buf) -> msg``: the public codec.
 
 ``decode`` validates everything (length, magic, version, type, the CRC-32 trailer, header,
-array lengths,
-finiteness, sanity bounds, unit quaternion, enum values) and raises :class:`DecodeError`
-with a machine-readable ``reason`` (``errors.DECODE_REASONS``). Nothing else escapes it,
-whatever the input. Checks run in the order given in docs/protocol.md and the first failure
-is reported.
+array lengths, finiteness, sanity bounds, unit quaternion, enum values) and raises
+:class:`DecodeError` with a machine-readable ``reason`` (``checks.DECODE_REASONS``). Nothing
+else escapes it, whatever the input. Checks run in the order given in docs/protocol.md and
+the first failure is reported.
 
 ``encode`` trusts the model's values (the constructor validated them) and only refuses what
 cannot be represented on the wire (``ValueError``): a receiver validates everything anyway.
+The hot-path bodies are packed by :mod:`teleop_wire.binary`; the low-rate messages' JSON
+bodies are here (docs/protocol.md, "JSON-bodied messages"): after the 64-byte header,
+``json_len`` (u32), then exactly ``json_len`` bytes of UTF-8 JSON holding one object with the
+message's body fields. The JSON is parsed strictly: no NaN/Infinity literals, no duplicate
+keys, no header field names; the object is then validated by the pydantic model, whose errors
+map to decode reasons via ``reason_of``.
 """
 
 from __future__ import annotations
 
+import json
 import struct
 import zlib
 from collections.abc import Callable
 
-from teleop_core.messages.binary import (
-    decode_joint_state,
-    decode_peer_pose,
-    decode_torque_command,
-    encode_joint_state,
-    encode_peer_pose,
-    encode_torque_command,
-)
-from teleop_core.messages.errors import DecodeError, MessageValueError
-from teleop_core.messages.estop import EStop, EStopState
-from teleop_core.messages.header import SUPPORTED_VERSIONS, MessageBase
-from teleop_core.messages.json_body import decode_json_body, encode_json_body
-from teleop_core.messages.layout import (
+from pydantic import ValidationError
+
+from teleop_wire.binary import (
     CRC,
     CRC_SIZE,
     HEADER_SIZE,
+    JSON_BODY,
+    JSON_OFFSET,
     MAGIC,
     MAX_MESSAGE_BYTES,
     TYPE_ESTOP,
@@ -43,13 +41,27 @@ from teleop_core.messages.layout import (
     TYPE_SITE_CLOCK,
     TYPE_STATUS,
     TYPE_TORQUE_COMMAND,
+    decode_joint_state,
+    decode_peer_pose,
+    decode_torque_command,
+    encode_joint_state,
+    encode_peer_pose,
+    encode_torque_command,
+    pack_header,
+    read_header,
 )
-from teleop_core.messages.limits import DEFAULT_LIMITS, SanityLimits
-from teleop_core.messages.reports import LoopStats, SiteClock, Status
-from teleop_core.messages.schemas import JointState, PeerPose, TorqueCommand
-from teleop_core.messages.wire_header import read_header
+from teleop_wire.checks import (
+    DEFAULT_LIMITS,
+    DecodeError,
+    MessageValueError,
+    SanityLimits,
+    reason_of,
+)
+from teleop_wire.header import SUPPORTED_VERSIONS, MessageBase
+from teleop_wire.reports import EStop, EStopState, LoopStats, SiteClock, Status
+from teleop_wire.schemas import JointState, PeerPose, TorqueCommand
 
-__all__ = ["MESSAGE_TYPES", "decode", "encode"]
+__all__ = ["MESSAGE_TYPES", "decode", "decode_json_body", "encode", "encode_json_body"]
 
 #: Wire type id → message class.
 MESSAGE_TYPES: dict[int, type[MessageBase]] = {
@@ -155,3 +167,60 @@ def _is_expected(cls: type, expected_type) -> bool:
     if isinstance(expected_type, tuple):
         return cls in expected_type
     return cls is expected_type
+
+
+# --- JSON bodies -------------------------------------------------------------------------
+
+_HEADER_FIELDS = frozenset(MessageBase.model_fields)
+
+
+def encode_json_body(msg: MessageBase, type_id: int) -> bytes:
+    """Header + u32 length + compact JSON of ``msg``'s body fields."""
+    body = msg.model_dump(mode="json", include=set(msg.BODY_FIELDS))
+    text = json.dumps(body, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+    data = text.encode("utf-8")
+    if JSON_OFFSET + len(data) > MAX_MESSAGE_BYTES:
+        raise ValueError(f"{type(msg).__name__}: JSON body of {len(data)} bytes is too long")
+    return b"".join((pack_header(msg, type_id), JSON_BODY.pack(len(data)), data))
+
+
+def _reject_constant(name: str):
+    raise DecodeError("non_finite", f"JSON constant {name}")
+
+
+def _object_without_duplicates(pairs: list[tuple[str, object]]) -> dict:
+    obj = dict(pairs)
+    if len(obj) != len(pairs):
+        raise DecodeError("undecodable", "duplicate key in JSON object")
+    return obj
+
+
+def decode_json_body(
+    buf: bytes, header: dict, cls: type[MessageBase], limits: SanityLimits
+) -> MessageBase:
+    if len(buf) < JSON_OFFSET:
+        raise DecodeError("undecodable", "truncated before the JSON length")
+    (length,) = JSON_BODY.unpack_from(buf, 64)
+    if len(buf) != JSON_OFFSET + length:
+        raise DecodeError("undecodable", f"length {len(buf)}, expected {JSON_OFFSET + length}")
+    try:
+        text = buf[JSON_OFFSET:].decode("utf-8")
+    except UnicodeDecodeError:
+        raise DecodeError("undecodable", "JSON body is not UTF-8") from None
+    try:
+        body = json.loads(
+            text, parse_constant=_reject_constant, object_pairs_hook=_object_without_duplicates
+        )
+    except DecodeError:
+        raise
+    except (ValueError, RecursionError) as exc:
+        raise DecodeError("undecodable", f"bad JSON ({type(exc).__name__})") from None
+    if not isinstance(body, dict):
+        raise DecodeError("undecodable", "JSON body is not an object")
+    if not _HEADER_FIELDS.isdisjoint(body):
+        raise DecodeError("undecodable", "JSON body repeats a header field")
+    header.update(body)
+    try:
+        return cls.model_validate(header, context={"limits": limits})
+    except ValidationError as exc:
+        raise DecodeError(reason_of(exc), str(exc.errors()[0].get("msg", ""))) from None

@@ -60,15 +60,15 @@ sender and receiver read the same monotonic clock, i.e. the same host). Across m
 without synchronised clocks use tick ages or the echo RTT instead. Not thread-safe: use one
 filter from one callback thread. The filter does no I/O: the caller logs the switches
 (:attr:`StreamFilter.resyncs`, and the ``resynced`` flag of the verdict;
-:func:`~teleop_core.messages.receive` calls its ``on_resync``).
+:func:`~teleop_wire.receive.receive` calls its ``on_resync``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from teleop_core.messages.errors import FILTER_REASONS
-from teleop_core.messages.header import MessageBase
+from teleop_wire.checks import FILTER_REASONS
+from teleop_wire.header import MessageBase
 
 __all__ = [
     "ACCEPTED",
@@ -125,7 +125,7 @@ _HELD = FilterResult(False, "out_of_order", held=True)
 class StreamFilter:
     """Accept or reject the decoded messages of one stream (see the module docstring).
 
-    ``expected_type`` is used by :func:`~teleop_core.messages.receive` when decoding.
+    ``expected_type`` is used by :func:`~teleop_wire.receive.receive` when decoding.
     ``expected_sender``: if given, other senders are ``wrong_sender``; if not, the filter
     locks onto the sender of the first accepted message until :meth:`reset`.
     ``accept_restarts=False``: never switch tracks (discontinuous messages are rejected

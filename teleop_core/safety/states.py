@@ -1,8 +1,8 @@
-"""The states of the per-side safety state machine, as carried on the wire.
+"""The states of the per-side safety state machine (:mod:`teleop_core.safety.state_machine`).
 
-The state machine itself lives with the safety logic; this file only fixes the names and the
-byte values every message uses (``PeerPose.state``, ``Status.state``), so that both sides and
-any third-party client agree on them. Values are part of the protocol: never renumber.
+The wire protocol carries them as one byte (``PeerPose.state``, ``Status.state`` of
+:mod:`teleop_wire`), so that both sides and any third-party client agree on them: the values
+are part of the protocol (docs/protocol.md §6), never renumber.
 """
 
 from __future__ import annotations
