@@ -304,7 +304,7 @@ def up(
     """
     cfg = _load(config, sets, **{"run.clock": clock, "run.scenario": scenario})
     if site is not None:
-        from services.deploy.sites import run_site
+        from services.deployment.sites import run_site
 
         raise typer.Exit(run_site(cfg, plain(site), echo=typer.echo))
     cfg, _ = _with_recording(cfg, record, viewer, default_dir=False)
@@ -416,7 +416,7 @@ CellOpt = Annotated[str | None, typer.Option("--cell", help="Cell name (default:
 
 def _attached(config, sets, connect, prefix, cell):
     """The config of a running cell to attach to (``--connect``, ``--prefix``, ``--cell``)."""
-    from services.deploy.topology import for_cell
+    from services.deployment.topology import for_cell
 
     cfg = _load(config, sets, **{"transport.prefix": prefix})
     if cell is not None:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from services.config import ConfigError
-from services.deploy import launch
+from services.deployment import launch
 from services.names import SERVICES
 from services.nodes import build
 from services.procs.recorder_cells import other_cells_problem
@@ -87,8 +87,9 @@ def _service_config(config, hub: str) -> dict:
 
 
 def _spawn(name: str, path: Path, logs, echo) -> subprocess.Popen:
-    """``python -m services.run NAME --config PATH`` through :func:`services.deploy.launch.spawn`
-    (output piped into ``logs[name]``, echoed with the name, ``PYTHONUNBUFFERED``)."""
+    """``python -m services.run NAME --config PATH`` through
+    :func:`services.deployment.launch.spawn` (output piped into ``logs[name]``, echoed with the
+    name, ``PYTHONUNBUFFERED``)."""
     proc = launch.spawn(name, launch.service_argv(name, path), echo=echo)
     logs[name] = proc.lines
     return proc.popen

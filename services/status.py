@@ -24,7 +24,7 @@ from rich.console import Console
 from rich.live import Live
 from rich.table import Table
 
-from services.deploy.collect import telemetry_pattern
+from services.deployment.collect import telemetry_pattern
 from services.telemetry import LOOP_FIELD, TelemetryBatch, decode_batch
 from services.transport import Transport
 from teleop_core.messages import SafetyState

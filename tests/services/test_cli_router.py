@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from services.cli import app
 from services.config import load_config
-from services.deploy.launch import spawn, write_config
+from services.deployment.launch import spawn, write_config
 from services.security import init_certs
 from services.transport.ports import free_port
 from tests.support.configs import unique_prefix

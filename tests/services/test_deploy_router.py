@@ -11,8 +11,8 @@ import sys
 
 import pytest
 
-from services.deploy.launch import router_argv, spawn, write_config
-from services.deploy.topology import CLIENT_OVERRIDES, client_of, router_of
+from services.deployment.launch import router_argv, spawn, write_config
+from services.deployment.topology import CLIENT_OVERRIDES, client_of, router_of
 from services.router import router_zenoh_config
 from services.transport import FifoMailbox, Transport, ZenohConfig
 from services.transport.ports import free_port

@@ -21,8 +21,8 @@ import time
 import pytest
 
 from services.config import load_config
-from services.deploy.cells import run_cells
-from services.deploy.topology import LOCKSTEP_OVERRIDES
+from services.deployment.cells import run_cells
+from services.deployment.topology import LOCKSTEP_OVERRIDES
 from services.local import run_reference
 from tests.support.configs import unique_prefix
 

@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from services.config import load_config
-from services.deploy.sites import site_configs
+from services.deployment.sites import site_configs
 from services.transport.ports import free_port
 from tests.support.configs import unique_prefix
 

@@ -15,7 +15,7 @@ import time
 import pytest
 
 from services.config import load_config, with_updates
-from services.deploy.launch import spawn, write_config
+from services.deployment.launch import spawn, write_config
 from services.names import EXTRA_SERVICES, SERVICES
 from services.orchestrator import run_cell
 from services.stopping import STOP_GRACE_S

@@ -15,9 +15,9 @@ import uuid
 from pathlib import Path
 
 from services.config import load_config
-from services.deploy.collect import Collector, CollectorProcess, telemetry_pattern
-from services.deploy.launch import Proc, spawn, write_config
-from services.deploy.topology import client_of
+from services.deployment.collect import Collector, CollectorProcess, telemetry_pattern
+from services.deployment.launch import Proc, spawn, write_config
+from services.deployment.topology import client_of
 
 ROOT = Path(__file__).resolve().parents[2]
 SERVICES = ("master-hw", "master", "slave", "slave-hw")

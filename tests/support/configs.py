@@ -6,7 +6,7 @@ from __future__ import annotations
 import uuid
 
 from services.config import CellConfig, load_config
-from services.deploy.topology import LOCKSTEP_OVERRIDES
+from services.deployment.topology import LOCKSTEP_OVERRIDES
 
 
 def unique_prefix() -> str:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.deploy.collect import Collector
+from services.deployment.collect import Collector
 from services.local import run_reference
 from teleop_core.messages import SafetyState
 from teleop_records.records import Records

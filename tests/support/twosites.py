@@ -21,8 +21,8 @@ import tempfile
 from pathlib import Path
 
 from services.config import load_config
-from services.deploy.collect import Collector, CollectorProcess, telemetry_pattern
-from services.deploy.launch import (
+from services.deployment.collect import Collector, CollectorProcess, telemetry_pattern
+from services.deployment.launch import (
     Proc,
     router_argv,
     service_argv,
@@ -31,7 +31,7 @@ from services.deploy.launch import (
     wait_all,
     write_config,
 )
-from services.deploy.topology import client_of, router_of
+from services.deployment.topology import client_of, router_of
 from services.local import run_reference
 from tests.support.netns import Hosts
 

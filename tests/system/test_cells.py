@@ -11,9 +11,9 @@ from __future__ import annotations
 import pytest
 
 from services.bench import cells as cells_bench
-from services.deploy.cells import cell_names, run_cells
-from services.deploy.collect import telemetry_pattern
-from services.deploy.topology import for_cell
+from services.deployment.cells import cell_names, run_cells
+from services.deployment.collect import telemetry_pattern
+from services.deployment.topology import for_cell
 from services.local import run_reference
 from services.transport import KeySpace
 from tests.support.configs import cell_config

@@ -18,7 +18,7 @@ are, plus an override file of environment variables only (the run's key prefix, 
 settings of the tests, the outage run's scenario). The image's base is $TELEOP_BASE_IMAGE
 when set (e.g. python:3.11-slim where a registry is reachable), else the local Debian root of
 .ci/base-image (cached). The telemetry reaches the test through one collector container per
-site, a client of that site's router (``python -m services.deploy.collect`` in the image).
+site, a client of that site's router (``python -m services.deployment.collect`` in the image).
 
 As root, a Docker engine that does not answer is started for the module and stopped after
 it. Skipped, with the reason, without docker, docker-compose, dockerd or debootstrap; under
@@ -39,7 +39,7 @@ from typer.testing import CliRunner
 
 from dashboards.readback import load_recording
 from services.cli import app
-from services.deploy.topology import LOCKSTEP_OVERRIDES
+from services.deployment.topology import LOCKSTEP_OVERRIDES
 from services.local import run_reference
 from tests.support.compose_stack import (
     CELLS_RECORDER,

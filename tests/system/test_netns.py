@@ -21,7 +21,7 @@ import subprocess
 
 import pytest
 
-from services.deploy.launch import wait_all
+from services.deployment.launch import wait_all
 from tests.support.configs import cell_config
 from tests.support.netns import Hosts, netns_unavailable
 from tests.support.twosite_checks import assert_equals_reference, assert_outage, outage

@@ -1,6 +1,6 @@
 """One recorder process for several cells: each cell its own Rerun recording (real processes).
 
-Two lockstep cells run through one router (services/deploy/cells.py), and one recorder with
+Two lockstep cells run through one router (services/deployment/cells.py), and one recorder with
 ``recorder.cells = ["cell0", "cell1"]`` records both. Each cell's file
 (``<dir>/<cell>/<name>.rrd``) is read back (dashboards/readback.py) and holds that cell
 only: its recording id ``<recording_id>-<cell>``, its configuration, records and transitions
@@ -27,7 +27,7 @@ import pytest
 
 from dashboards.readback import load_recording, verify_rrd
 from services.config import ConfigError
-from services.deploy.cells import cell_names, run_cells
+from services.deployment.cells import cell_names, run_cells
 from services.local import run_reference
 from services.orchestrator import run_cell
 from services.procs.recorder_cell import LiveRows

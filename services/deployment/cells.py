@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from services.config import with_updates
-from services.deploy.collect import SERVICES_OF_CELL, Collector
-from services.deploy.launch import (
+from services.deployment.collect import SERVICES_OF_CELL, Collector
+from services.deployment.launch import (
     Proc,
     router_argv,
     service_argv,
@@ -33,7 +33,7 @@ from services.deploy.launch import (
     wait_all,
     write_config,
 )
-from services.deploy.topology import client_of, for_cell, router_of
+from services.deployment.topology import client_of, for_cell, router_of
 from services.transport import Transport, ZenohConfig
 from services.transport.ports import free_port
 from teleop_records.records import Records

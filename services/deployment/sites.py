@@ -19,7 +19,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from services.deploy.launch import (
+from services.deployment.launch import (
     router_argv,
     service_argv,
     spawn,
@@ -74,7 +74,7 @@ class SitesConfig(BaseModel):
 def site_configs(config, site: Literal["operator", "remote"]):
     """``(router config, services config)`` of ``site`` (CellConfig values)."""
     # topology and collect import services.config, which imports this module
-    from services.deploy.topology import client_of, router_of
+    from services.deployment.topology import client_of, router_of
 
     spec: SiteConfig = getattr(config.sites, site)
     return (router_of(config, spec.router_listen, spec.router_connect),
@@ -85,7 +85,7 @@ def run_site(config, site: Literal["operator", "remote"], echo=print) -> int:
     """Start ``site``'s router and its two services, watch the cell's telemetry through that
     router, and stop everything when the services end (or on Ctrl-C). Prints each service's
     exit code and whether the cell's records arrived complete; 0 when all went well."""
-    from services.deploy.collect import Collector  # imports services.config (a cycle)
+    from services.deployment.collect import Collector  # imports services.config (a cycle)
     router_cfg, services_cfg = site_configs(config, site)
     collector = Collector(config)
     with tempfile.TemporaryDirectory(prefix=f"teleop-{site}-") as tmp:

@@ -5,7 +5,7 @@ thread may call :meth:`Collector.add`), keeps the newest tick of every service a
 transitions as they arrive, and lets a test or a benchmark wait on them.
 
 A collector can listen in this process (:meth:`Collector.attach` on an open ``Transport``) or
-in another network namespace: ``python -m services.deploy.collect --config FILE`` subscribes
+in another network namespace: ``python -m services.deployment.collect --config FILE`` subscribes
 there and writes every batch to its stdout as one base64 line; :class:`CollectorProcess`
 starts it (with a command prefix such as ``ip netns exec NS``) and feeds a local collector.
 """
@@ -130,11 +130,11 @@ class Collector:
 
 
 class CollectorProcess:
-    """``python -m services.deploy.collect`` in a child process (another namespace)."""
+    """``python -m services.deployment.collect`` in a child process (another namespace)."""
 
     def __init__(self, collector: Collector, config_path: str, *,
                  prefix_cmd: Sequence[str] = (), patterns: Sequence[str] = ()) -> None:
-        argv = [*prefix_cmd, sys.executable, "-m", "services.deploy.collect",
+        argv = [*prefix_cmd, sys.executable, "-m", "services.deployment.collect",
                 "--config", str(config_path)]
         for pattern in patterns:
             argv += ["--pattern", pattern]
@@ -169,7 +169,7 @@ class CollectorProcess:
 
 def main(argv: list[str] | None = None) -> int:
     """Subscribe to telemetry and print ``B <base64>`` per batch until stdin-less death."""
-    parser = argparse.ArgumentParser(prog="python -m services.deploy.collect")
+    parser = argparse.ArgumentParser(prog="python -m services.deployment.collect")
     parser.add_argument("--config", required=True)
     parser.add_argument("--pattern", action="append", default=None,
                         help="key expressions (default: the cell's telemetry)")
