@@ -66,7 +66,7 @@ def _loop_rows(summary: dict) -> list[tuple[str, ...]]:
 def _sections(summary: dict, info: dict) -> list[tuple[str, list[str], list[tuple]]]:
     """(title, header, rows) of every table on the page."""
     run = [("recording", info["recording"]), ("application id", info["application_id"]),
-           ("recording id", info["recording_id"]), ("scenario", summary["scenario"]),
+           ("recording id", info["recording_id"]), ("motion", summary["motion"]),
            ("clock", summary["clock"]), ("ticks", str(summary["ticks"])),
            ("gaps (ticks missing)", info["gaps"])]
     states = [(str(s["tick"]), s["side"], s["change"]) for s in summary["states"]]

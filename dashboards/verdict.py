@@ -64,6 +64,6 @@ def verdict(summary: dict, scenario: dict | None = None) -> dict:
         return {"source": "scenario", "name": scenario.get("scenario"), "passed": passed,
                 "items": items}
     failures = check_thresholds(summary)
-    return {"source": "demo bounds", "name": summary.get("scenario"), "passed": not failures,
+    return {"source": "demo bounds", "name": summary.get("motion"), "passed": not failures,
             "items": [{"verdict": "FAIL", "name": f, "value": None, "bound": None, "note": ""}
                       for f in failures]}

@@ -14,7 +14,7 @@ from typing import Annotated  # noqa: E402
 import typer  # noqa: E402
 
 import teleop_core  # noqa: E402
-from services.cli_choices import Clock, Orientation, Scenario, Site, Viewer, plain  # noqa: E402
+from services.cli_choices import Clock, Motion, Orientation, Site, Viewer, plain  # noqa: E402
 
 
 def _flags_show_no_type() -> None:
@@ -47,8 +47,8 @@ SetOpt = Annotated[list[str] | None, typer.Option(
     "--set", metavar="SECTION.FIELD=VALUE",
     help="Set one config field (repeatable), after the file and TELEOP__* variables; "
          "values as in TOML, e.g. --set run.rate_hz=500 --set safety.auto_engage=false.")]
-ScenarioOpt = Annotated[Scenario | None, typer.Option(
-    "--scenario", help="Operator scenario (default: the config's run.scenario, demo).")]
+MotionOpt = Annotated[Motion | None, typer.Option(
+    "--motion", help="The operator's motion (default: the config's run.motion, demo).")]
 OrientationOpt = Annotated[Orientation | None, typer.Option(
     "--orientation", help="Orientation error: Euler parameters, or Z-Y-Z angles for the "
                           "Fig. 1 comparison (default: the config's, euler_params).")]
@@ -106,7 +106,7 @@ def _derived(model, field: str, **update):
 def sim(
     config: ConfigOpt = None,
     sets: SetOpt = None,
-    scenario: ScenarioOpt = None,
+    motion: MotionOpt = None,
     orientation: OrientationOpt = None,
     summary_json: SummaryOpt = None,
     delay_ticks: Annotated[int | None, typer.Option(help="Cross-site delay (ticks).")] = None,
@@ -123,7 +123,7 @@ def sim(
         config,
         sets,
         **{
-            "run.scenario": scenario,
+            "run.motion": motion,
             "control.orientation": orientation,
             "run.delay_ticks": delay_ticks,
         },
@@ -154,7 +154,7 @@ ViewerOpt = Annotated[Viewer | None, typer.Option(
 
 
 def _with_recording(cfg, record: Path | None, viewer: str | None, default_dir: bool):
-    """Recorder sinks from the flags; ``teleop demo`` records into runs/<time>-<scenario>/
+    """Recorder sinks from the flags; ``teleop demo`` records into runs/<time>-<motion>/
     by default."""
     import time
     import uuid
@@ -171,7 +171,7 @@ def _with_recording(cfg, record: Path | None, viewer: str | None, default_dir: b
         raise typer.Exit(2)
     run_dir = None
     if record is None and default_dir:
-        run_dir = Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{cfg.run.scenario}"
+        run_dir = Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{cfg.run.motion}"
         record = run_dir / "recording.rrd"
     sinks = _derived(cfg.recorder.sinks, "recorder.sinks (--record, --viewer)",
                      rrd_path=None if record is None else str(record),
@@ -190,7 +190,7 @@ def _networked(cfg, summary_json: Path | None, echo_logs: bool) -> None:
 
     echo = typer.echo if echo_logs else None
     with Progress(transient=True) as progress:
-        task = progress.add_task(f"{cfg.run.scenario} ({cfg.run.clock})", total=None)
+        task = progress.add_task(f"{cfg.run.motion} ({cfg.run.clock})", total=None)
 
         def on_progress(done: int, total: int) -> None:
             progress.update(task, completed=done, total=total)
@@ -234,19 +234,19 @@ def demo(
     config: ConfigOpt = None,
     sets: SetOpt = None,
     clock: ClockOpt = None,
-    scenario: ScenarioOpt = None,
+    motion: MotionOpt = None,
     summary_json: SummaryOpt = None,
     logs: Annotated[bool, typer.Option("--logs", help="Stream the services' logs.")] = False,
     record: RecordOpt = None,
     viewer: ViewerOpt = None,
     no_record: Annotated[bool, typer.Option("--no-record", help="Do not record.")] = False,
 ) -> None:
-    """The main job: four processes over Zenoh run the demo scenario and print its summary.
+    """The main job: four processes over Zenoh run the demo motion and print its summary.
 
     Free space, wall contact, let go; lockstep by default. Exits non-zero when a process
     fails or a metric is outside its bound.
     """
-    cfg = _load(config, sets, **{"run.clock": clock, "run.scenario": scenario})
+    cfg = _load(config, sets, **{"run.clock": clock, "run.motion": motion})
     cfg, run_dir = _with_recording(cfg, record, viewer, default_dir=not no_record)
     if run_dir is not None and summary_json is None:
         summary_json = run_dir / "summary.json"
@@ -288,7 +288,7 @@ def up(
     config: ConfigOpt = None,
     sets: SetOpt = None,
     clock: ClockOpt = None,
-    scenario: ScenarioOpt = None,
+    motion: MotionOpt = None,
     summary_json: SummaryOpt = None,
     record: RecordOpt = None,
     viewer: ViewerOpt = None,
@@ -302,7 +302,7 @@ def up(
     router and two services, as the config's sites.operator and sites.remote tables say
     (two terminals or two machines, one cell file).
     """
-    cfg = _load(config, sets, **{"run.clock": clock, "run.scenario": scenario})
+    cfg = _load(config, sets, **{"run.clock": clock, "run.motion": motion})
     if site is not None:
         from services.deployment.sites import run_site
 

@@ -7,12 +7,12 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-from sim_hw.scenarios import SCENARIOS
+from sim_hw.motions import MOTIONS
 
-__all__ = ["Clock", "Orientation", "Scenario", "Site", "Viewer", "plain"]
+__all__ = ["Clock", "Motion", "Orientation", "Site", "Viewer", "plain"]
 
-#: The operator scenarios of sim_hw.scenarios.
-Scenario = StrEnum("Scenario", {name: name for name in SCENARIOS})
+#: The operator's motions of sim_hw.motions.
+Motion = StrEnum("Motion", {name: name for name in MOTIONS})
 
 
 Orientation = StrEnum("Orientation", ["euler_params", "euler_zyz"])

@@ -1,7 +1,7 @@
 """The configuration of one cell (a master/slave pair) and how it is loaded.
 
 One pydantic model composes the sections every service reads: controllers, workspace mapping,
-safety machine, both simulated sites, the run (scenario, clock, rate, delay) and the
+safety machine, both simulated sites, the run (motion, clock, rate, delay) and the
 transport. Loaded from a TOML file, then overridden by environment variables
 (``TELEOP__RUN__DELAY_TICKS=5``: double underscore between section and field) and CLI flags.
 Unknown fields are errors, and every error names its field. Every number is finite and
@@ -39,7 +39,7 @@ from services.names import EXTRA_SERVICES, SERVICES
 from services.transport import ZenohConfig
 from services.transport.keys import validate_chunks
 from sim_hw.master_site import MasterSiteConfig
-from sim_hw.scenarios import SCENARIOS
+from sim_hw.motions import MOTIONS
 from sim_hw.slave_site import SlaveSiteConfig
 from teleop_core.control.config import ControlConfig
 from teleop_core.mapping import MappingConfig
@@ -76,12 +76,13 @@ def _off_to_none(value):
 
 
 class RunConfig(BaseModel):
-    """What to run: the operator scenario, the clock, the rate and the cross-site delay."""
+    """What to run: the operator's motion, the clock, the rate and the cross-site delay."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    #: An operator scenario of sim_hw.scenarios (the services would fail to start on another).
-    scenario: str = "demo"
+    #: The operator's motion, one of sim_hw.motions (the services would fail to start on
+    #: another). Formerly ``run.scenario``: a config that still sets that is refused.
+    motion: str = "demo"
     clock: Literal["sim", "realtime"] = "sim"
     #: Between 10 Hz (the sites' control period is at most 0.1 s) and 10 kHz (a Python tick
     #: takes ~100 µs of compute: no loop keeps up beyond). The one setting of the rate: both
@@ -140,11 +141,20 @@ class RunConfig(BaseModel):
     def _off(cls, value):
         return _off_to_none(value)
 
-    @field_validator("scenario")
+    @model_validator(mode="before")
     @classmethod
-    def _known_scenario(cls, value: str) -> str:
-        if value not in SCENARIOS:
-            raise ValueError(f"unknown operator scenario {value!r}; known: {sorted(SCENARIOS)}")
+    def _renamed(cls, data):
+        if isinstance(data, dict) and "scenario" in data:
+            raise ValueError(f"run.scenario is now run.motion (the operator's motion, e.g. "
+                             f"motion = {data['scenario']!r}); a fault scenario is run "
+                             f"with teleop scenario run NAME")
+        return data
+
+    @field_validator("motion")
+    @classmethod
+    def _known_motion(cls, value: str) -> str:
+        if value not in MOTIONS:
+            raise ValueError(f"unknown motion {value!r}; known: {sorted(MOTIONS)}")
         return value
 
     @field_validator("cpu_affinity")

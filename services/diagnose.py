@@ -2,7 +2,7 @@
 
 ``teleop demo`` prints these lines under its FAILED line. They come from what the run
 already has: each service's final loop statistics (``LoopStats.summary``), the telemetry
-rows that arrived per service, the scenario's tick count and the safety transitions.
+rows that arrived per service, the motion's tick count and the safety transitions.
 """
 
 from __future__ import annotations

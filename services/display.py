@@ -15,7 +15,7 @@ _fmt = format_value
 
 def print_summary(summary: dict, console: Console | None = None) -> None:
     console = console or Console()
-    title = f"{summary['scenario']} · clock {summary['clock']} · {summary['ticks']} ticks"
+    title = f"{summary['motion']} · clock {summary['clock']} · {summary['ticks']} ticks"
     table = Table(title=title)
     table.add_column("metric")
     table.add_column("value", justify="right")

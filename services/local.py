@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from services.nodes import build
 from services.nodes.pose_schedule import PoseSchedule
 from services.nodes.samples import ControllerOutput, PoseSample
-from sim_hw.scenarios import Scenario
+from sim_hw.motions import Motion
 from teleop_records.records import Records, Transition, passivity_row
 
 __all__ = ["ReferenceRun", "record_tick", "run_reference"]
@@ -83,17 +83,17 @@ class _DelayLine:
 
 def run_reference(
     config,
-    scenario: Scenario | None = None,
+    motion: Motion | None = None,
     on_tick: Callable[[int, ControllerOutput, ControllerOutput], None] | None = None,
 ) -> ReferenceRun:
-    """Run the scenario of ``config`` (or ``scenario``) to the end; return its records."""
-    scenario = scenario or build.scenario_of(config)
-    master_arm = build.build_master_arm(config, scenario)
+    """Run the motion of ``config`` (or ``motion``) to the end; return its records."""
+    motion = motion or build.motion_of(config)
+    master_arm = build.build_master_arm(config, motion)
     slave_arm = build.build_slave_arm(config)
     master_ctl = build.build_master_control(config)
     slave_ctl = build.build_slave_control(config)
     period = master_arm.arm.control_period_s
-    n = config.run.max_ticks or scenario.ticks(period)
+    n = config.run.max_ticks or motion.ticks(period)
     rec = Records(n, master_arm.arm.dof, slave_arm.arm.dof)
     to_slave, to_master = _DelayLine(config.run.delay_ticks), _DelayLine(config.run.delay_ticks)
     schedule = PoseSchedule.of(config)

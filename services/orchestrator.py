@@ -105,7 +105,7 @@ def run_cell(
     timeout_s: float = 600.0,
     on_start: Callable[[str], None] | None = None,
 ) -> CellRun:
-    """Run the cell's four services to the end of the scenario and collect their records.
+    """Run the cell's four services to the end of the motion and collect their records.
 
     ``control(procs, run)`` (tests, fault injection) runs in a thread beside the processes;
     ``on_start(hub)`` is told the endpoint the services join (``teleop status`` attaches
@@ -118,8 +118,8 @@ def run_cell(
     port = free_port()
     hub = f"tcp/127.0.0.1:{port}"
     hub_cfg = config.transport.model_copy(update={"mode": "peer", "listen": [hub], "connect": []})
-    scenario = build.scenario_of(config)
-    n = config.run.max_ticks or scenario.ticks(1.0 / config.run.rate_hz)
+    motion = build.motion_of(config)
+    n = config.run.max_ticks or motion.ticks(1.0 / config.run.rate_hz)
     assembler = RecordAssembler(n, 6, 7)
     lock = threading.Condition()  # notified at every batch (CellRun.wait_progress)
     rejected = [0]

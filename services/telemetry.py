@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim_hw.scenarios import PHASES
+from sim_hw.motions import PHASES
 from teleop_core.messages import SCHEMA_VERSION, DecodeError
 from teleop_core.messages.layout import HEADER, HEADER_SIZE, MAGIC, TYPE_TELEMETRY
 from teleop_core.messages.wire_header import read_header

@@ -17,7 +17,7 @@ is a statement about one implementation. Inputs are the record arrays (see
 * ``lyapunov_max_increase``: largest rise of L (eq. 46) above its running minimum after the
   operator let go (``release`` ticks), in J; computed by the caller, who has the mass
   matrices (see ``teleop_records.summary``).
-Metrics that do not apply to a scenario (no such phase) are ``None``.
+Metrics that do not apply to a motion (no such phase) are ``None``.
 """
 
 from __future__ import annotations

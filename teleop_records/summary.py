@@ -2,7 +2,7 @@
 
 JSON layout (stable; tests and the report read it)::
 
-    {"scenario", "clock", "ticks", "missing_ticks",
+    {"motion", "clock", "ticks", "missing_ticks",
      "metrics": {position_rms_mm, orientation_rms, force_reflection_error_pct,
                  max_abs_torque_master, max_abs_torque_slave, elbow_rms_mm,
                  lyapunov_max_increase},
@@ -139,7 +139,7 @@ def build_summary(rec: Records, config, loops: dict, rejected: dict | None = Non
         rise = _max_rise(lyapunov_series(rec, config, release))
     metrics = compute_metrics(rec.arrays, phase, metrics_context(config), rise)
     return {
-        "scenario": config.run.scenario,
+        "motion": config.run.motion,
         "clock": config.run.clock,
         "ticks": rec.n,
         "missing_ticks": int(np.count_nonzero(~rec.present)),  # left out of every metric

@@ -1,6 +1,6 @@
 """N cells through one router on this machine, realtime clock: ``teleop bench --only cells``.
 
-For each N the cells run the free-space scenario in realtime at ``rate_hz`` (default
+For each N the cells run the free-space motion in realtime at ``rate_hz`` (default
 ``1000 / N``: the same total tick rate for every N), for ``seconds`` of run time. The sites'
 control period follows the rate (the config requires it), so a slower rate also means more
 physics substeps per tick and a coarser control loop (at 125 Hz the slave's torques saturate:
@@ -94,7 +94,7 @@ def run_point(n_cells: int, rate_hz: float, seconds: float = 5.0) -> dict:
     period = 1.0 / rate_hz  # the sites' control period must match the rate (config check)
     cfg = load_config(overrides={
         "run.clock": "realtime", "run.rate_hz": float(rate_hz), "run.max_ticks": ticks,
-        "run.scenario": "free_space", "transport.prefix": f"bench-{uuid.uuid4().hex[:8]}",
+        "run.motion": "free_space", "transport.prefix": f"bench-{uuid.uuid4().hex[:8]}",
         "master_site.physics.control_period_s": period,
         "slave_site.physics.control_period_s": period,
     })

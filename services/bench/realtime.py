@@ -1,6 +1,6 @@
 """Realtime loop jitter: the four services as processes over Zenoh, ``--clock realtime``.
 
-:func:`services.orchestrator.run_cell` runs the demo scenario (quick: its first 3000 ticks)
+:func:`services.orchestrator.run_cell` runs the demo motion (quick: its first 3000 ticks)
 with every loop on the wall clock at 1 kHz; each service reports its loop statistics in
 its final telemetry (``finals[service]["loop"]``, :class:`services.procs.timing.LoopStats`):
 period (start to start) p50/p99, p99 |period − 1 ms|, deadline misses (a period longer than
@@ -72,7 +72,7 @@ def measure(max_ticks: int | None, **overrides) -> dict:
     cfg = load_config(None, {"run.clock": "realtime", "run.max_ticks": max_ticks,
                              "transport.prefix": f"bench{uuid.uuid4().hex[:10]}",
                              **overrides})
-    n = cfg.run.max_ticks or build_scenario_ticks(cfg)
+    n = cfg.run.max_ticks or motion_ticks(cfg)
     cpu: dict = {}
     run = run_cell(cfg, control=_cpu_sampler(n, cpu))
     return {"finals": run.finals, "ok": run.ok, "wall_s": run.wall_s, "ticks": run.records.n,
@@ -89,11 +89,11 @@ def _latency_figures(per_loop: dict[str, dict]) -> dict[str, float]:
     return out
 
 
-def build_scenario_ticks(cfg) -> int:
-    """Ticks of the configured operator scenario."""
+def motion_ticks(cfg) -> int:
+    """Ticks of the configured operator motion."""
     from services.nodes import build
 
-    return build.scenario_of(cfg).ticks(1.0 / cfg.run.rate_hz)
+    return build.motion_of(cfg).ticks(1.0 / cfg.run.rate_hz)
 
 
 def cpu_figures(cpu: dict, finals: dict | None = None, rate_hz: float = 1000.0
@@ -191,7 +191,7 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
     flat["total_cpu_s"] = sum(row["cpu_s"] or 0.0 for row in per_loop.values())
     command = "teleop bench --only realtime"
     cpu = cpu_figures(res["cpu"], res["finals"])
-    note = ("4 processes over Zenoh on loopback, demo scenario, 1 kHz, the realtime set-up "
+    note = ("4 processes over Zenoh on loopback, demo motion, 1 kHz, the realtime set-up "
             "of run.*; worst loop; CPU seconds include each process's start-up")
     if len(per_loop) < len(SERVICES):
         note += f"; only {sorted(per_loop)} reported loop statistics"

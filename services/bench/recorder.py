@@ -109,7 +109,7 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
 
     batches, tp_batches, repeats = (5, 20, 1) if quick else (20, 60, 3)
     ticks = TICKS_PER_BATCH
-    config = load_config(overrides={"run.scenario": "demo", "run.max_ticks": 2000})
+    config = load_config(overrides={"run.motion": "demo", "run.max_ticks": 2000})
     rec = run_reference(config).records
     scene = (kraft_urdf_path(), config.slave_site.urdf_path(), config.slave_site.environment)
     period = 1.0 / config.run.rate_hz

@@ -1,7 +1,7 @@
 """Loop period with and without the recorder service, ``teleop bench --only recorder_loops``.
 
 Runs the cell (``services.orchestrator.run_cell``, real processes over Zenoh) with
-``run.clock = "realtime"`` and the ``free_space`` scenario, alternately without any sink
+``run.clock = "realtime"`` and the ``free_space`` motion, alternately without any sink
 and with the recorder writing an .rrd (``recorder.sinks.rrd_path``: the recorder as a fifth
 process), ``repeats`` times each (alternated, so that slow drifts of the machine's load hit
 both), and takes per service the median over the runs of ``finals[service]["loop"]``:
@@ -31,7 +31,7 @@ P99_RATIO_TARGET = 1.1
 _SERVICES = ("master-hw", "master", "slave", "slave-hw")
 
 
-def run_once(ticks: int, scenario: str, rrd: Path | None) -> dict:
+def run_once(ticks: int, motion: str, rrd: Path | None) -> dict:
     """One realtime run; ``{service: final dict}`` plus ``"_wall_s"``, ``"_ok"``,
     ``"_complete"`` and ``"_exit_codes"``."""
     from services.config import load_config
@@ -39,7 +39,7 @@ def run_once(ticks: int, scenario: str, rrd: Path | None) -> dict:
 
     overrides = {
         "transport.prefix": f"bench-{uuid.uuid4().hex[:10]}",
-        "run.scenario": scenario, "run.clock": "realtime", "run.max_ticks": ticks,
+        "run.motion": motion, "run.clock": "realtime", "run.max_ticks": ticks,
     }
     if rrd is not None:
         overrides["recorder.sinks.rrd_path"] = str(rrd)
@@ -72,13 +72,13 @@ def medians(runs: list[dict]) -> dict[str, dict[str, float | None]]:
 
 
 def measure(repeats: int = 3, ticks: int = 3000,
-            scenario: str = "free_space") -> dict[str, list[dict]]:
+            motion: str = "free_space") -> dict[str, list[dict]]:
     """``{"without": [run, ...], "with": [run, ...]}`` of :func:`run_once`, alternated."""
     runs: dict[str, list[dict]] = {"without": [], "with": []}
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats):
-            runs["without"].append(run_once(ticks, scenario, None))
-            runs["with"].append(run_once(ticks, scenario, Path(tmp) / f"run{i}.rrd"))
+            runs["without"].append(run_once(ticks, motion, None))
+            runs["with"].append(run_once(ticks, motion, Path(tmp) / f"run{i}.rrd"))
     return runs
 
 

@@ -1,9 +1,9 @@
 """Speed of the one-process lockstep reference loop, as a multiple of real time.
 
-:func:`services.local.run_reference` runs the demo scenario (all four nodes, both pybullet
+:func:`services.local.run_reference` runs the demo motion (all four nodes, both pybullet
 worlds, no transport); simulated time is ``ticks × control period`` and the wall time is
 the loop's own (construction of the worlds excluded). Target: at least 5× real time.
-Quick: the first 2000 ticks of the demo; full: the whole scenario.
+Quick: the first 2000 ticks of the demo; full: the whole motion.
 
 On a shared machine the wall time also counts the time this process waited for a core, so
 the CPU time of the loop (``time.process_time`` from the end of tick 0 to the end of the
@@ -53,11 +53,11 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
         figures[f"{name}_node_step_median_us"] = float(np.median(values) / 1e3)
         nodes_mean_us += float(np.mean(values) / 1e3)
     # The rest of a tick: both pybullet worlds (read, apply, physics steps), the operator
-    # scenario, the delay lines and the records.
+    # motion, the delay lines and the records.
     figures["hardware_and_recording_per_tick_us"] = figures["wall_per_tick_us"] - nodes_mean_us
     return {"reference_loop": entry(
         figures, "realtime_multiple", TARGET_X, "× real time", "teleop bench --only reference",
-        kind="min", note="demo scenario" + (", first 2000 ticks" if quick else ", whole")
+        kind="min", note="demo motion" + (", first 2000 ticks" if quick else ", whole")
         + "; wall-clock figure (realtime_multiple_cpu: per CPU second, unaffected by waiting "
           "for a core)",
     )}

@@ -1,7 +1,7 @@
 """Cost of one control tick: FK + Jacobian + control law of each side, with the real nodes.
 
 Inputs are those of a real run: the one-process reference loop
-(:func:`services.local.run_reference`) runs the demo scenario once and records every tick's
+(:func:`services.local.run_reference`) runs the demo motion once and records every tick's
 joint states and the peer samples each controller saw; fresh nodes built by the same
 factories (:mod:`services.nodes.build`, default configuration) then replay those inputs tick by
 tick, and each call is timed alone with ``time.perf_counter_ns`` (a call takes tens of µs,
@@ -118,6 +118,6 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
             figures, "controller_median_us", target, "µs", "teleop bench --only tick",
             note="controller = FK + Jacobian + law + limits; node adds the safety machine"
                  + (" and the gravity model call" if side == "slave" else "")
-                 + "; inputs replayed from the demo scenario",
+                 + "; inputs replayed from the demo motion",
         )
     return out

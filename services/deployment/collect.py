@@ -35,7 +35,7 @@ SERVICES_OF_CELL = ("master-hw", "master", "slave", "slave-hw")
 
 def run_ticks(config) -> int:
     """Ticks of the run of ``config`` (as the orchestrator counts them)."""
-    return config.run.max_ticks or build.scenario_of(config).ticks(1.0 / config.run.rate_hz)
+    return config.run.max_ticks or build.motion_of(config).ticks(1.0 / config.run.rate_hz)
 
 
 def telemetry_pattern(config, side: str = "*") -> str:

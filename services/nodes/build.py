@@ -14,7 +14,7 @@ from services.nodes.master_control import MasterControlNode
 from services.nodes.slave_control import SlaveControlNode
 from sim_hw.gravity import GravityModel
 from sim_hw.master_site import KraftMasterSim
-from sim_hw.scenarios import Scenario, get_scenario
+from sim_hw.motions import Motion, get_motion
 from sim_hw.slave_site import SLAVE_HOME_Q, IiwaSlaveSim
 from teleop_core.control.euler_angle import ZyzCoupling
 from teleop_core.control.pose import coupling_error
@@ -30,12 +30,12 @@ __all__ = [
     "build_slave_arm",
     "build_slave_control",
     "compile_kernels",
-    "scenario_of",
+    "motion_of",
 ]
 
 
-def scenario_of(config) -> Scenario:
-    return get_scenario(config.run.scenario)
+def motion_of(config) -> Motion:
+    return get_motion(config.run.motion)
 
 
 def _orientation(config):
@@ -46,9 +46,9 @@ def _orientation(config):
     return ZyzCoupling(R_ref=slave_arm().fk(SLAVE_HOME_Q)[:3, :3])
 
 
-def build_master_arm(config, scenario: Scenario | None = None) -> MasterArmNode:
+def build_master_arm(config, motion: Motion | None = None) -> MasterArmNode:
     arm = KraftMasterSim(config.master_site)
-    return MasterArmNode(arm, scenario or scenario_of(config), config.mapping.mapping())
+    return MasterArmNode(arm, motion or motion_of(config), config.mapping.mapping())
 
 
 def build_slave_arm(config) -> ArmNode:

@@ -12,7 +12,7 @@ import numpy as np
 
 from sim_hw.interface import ArmHardware, ArmState
 from sim_hw.master_site import KraftMasterSim
-from sim_hw.scenarios import Scenario
+from sim_hw.motions import Motion
 from teleop_core import euler_params as ep
 from teleop_core.mapping import WorkspaceMapping
 
@@ -39,12 +39,12 @@ class ArmNode:
 
 
 class MasterArmNode(ArmNode):
-    """The Kraft with the operator's hand following ``scenario`` (targets in the common frame,
+    """The Kraft with the operator's hand following ``motion`` (targets in the common frame,
     converted into the master's workspace with the *nominal* scale and rotation)."""
 
-    def __init__(self, arm: KraftMasterSim, scenario: Scenario, nominal: WorkspaceMapping):
+    def __init__(self, arm: KraftMasterSim, motion: Motion, nominal: WorkspaceMapping):
         super().__init__(arm)
-        self.scenario = scenario
+        self.motion = motion
         self.nominal = nominal
         p, eps = arm.tool_pose()
         self._home_p = p
@@ -55,7 +55,7 @@ class MasterArmNode(ArmNode):
 
     def apply(self, tau) -> None:
         t = self.arm.tick * self.arm.control_period_s
-        target = self.scenario.target(t)
+        target = self.motion.target(t)
         d, rv = self.nominal.unmap_offset(target.offset_m, target.rotvec_rad)
         angle = float(np.sqrt(rv @ rv))
         R = self._home_R

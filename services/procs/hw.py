@@ -48,9 +48,9 @@ class _Arm:
     def __init__(self, cfg, name: str) -> None:
         self.master = name == "master-hw"
         self.node = build.build_master_arm(cfg) if self.master else build.build_slave_arm(cfg)
-        scenario = build.scenario_of(cfg)
+        motion = build.motion_of(cfg)
         period = self.node.arm.control_period_s
-        self.n = cfg.run.max_ticks or scenario.ticks(period)
+        self.n = cfg.run.max_ticks or motion.ticks(period)
 
     def row(self, rt: ServiceRuntime, tick: int, state, loop_ns) -> None:
         if self.master:
@@ -232,7 +232,7 @@ def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock,
 
 
 def main(config, name: str) -> int:
-    """Run one hardware service until its scenario ends or it is stopped."""
+    """Run one hardware service until its motion ends or it is stopped."""
     arm = _Arm(config, name)  # first: the master site's kernel loads in ~1 s
     rt = ServiceRuntime(config, name)
     rt.install_signal_handlers()

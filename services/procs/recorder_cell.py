@@ -43,8 +43,8 @@ class LiveRows:
     """Batches of one cell in; contiguous complete ticks out to the sink."""
 
     def __init__(self, config, sink) -> None:
-        scenario = build.scenario_of(config)
-        self.n = config.run.max_ticks or scenario.ticks(1.0 / config.run.rate_hz)
+        motion = build.motion_of(config)
+        self.n = config.run.max_ticks or motion.ticks(1.0 / config.run.rate_hz)
         self.asm = RecordAssembler(self.n, 6, 7)
         self.sink = sink
         self.cell = config.cell

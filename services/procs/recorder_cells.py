@@ -14,7 +14,7 @@ recording of its own:
   per cell, so that ``teleop report <dir>/<cell>`` finds the cell's one .rrd and writes its
   report beside it (``<dir>/<cell>/report/``) without meeting another cell's;
 * **configuration** the recorder's own with the cell's name (:func:`cell_config`): the run of
-  every recorded cell is the recorder's run (scenario, rate, ticks), as in
+  every recorded cell is the recorder's run (motion, rate, ticks), as in
   ``services.deployment.cells`` where the cells differ only in their names. That configuration is
   what the cell's recording stores under ``/run/config``, so the report of one file is the
   report of its cell.

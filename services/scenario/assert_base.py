@@ -28,7 +28,7 @@ from pydantic import (
     model_validator,
 )
 
-from sim_hw.scenarios import PHASES
+from sim_hw.motions import PHASES
 
 __all__ = ["AssertionResult", "Base", "Window"]
 

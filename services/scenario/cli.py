@@ -192,7 +192,7 @@ def list_cmd(
     rows = []
     for name in library_names():
         sc = load_scenario(name)
-        rows.append({"name": sc.name, "operator": sc.operator, "clock": sc.clock,
+        rows.append({"name": sc.name, "motion": sc.motion, "clock": sc.clock,
                      "ticks": sc.max_ticks,
                      "timeline": sorted({e.kind for e in sc.timeline}),
                      "assertions": len(sc.assertions), "description": sc.description})
@@ -200,7 +200,7 @@ def list_cmd(
         typer.echo(json.dumps(rows, indent=2))
         return
     for r in rows:
-        typer.echo(f"{r['name']:<29} {r['operator']:<13} {','.join(r['timeline']) or '-':<18} "
+        typer.echo(f"{r['name']:<29} {r['motion']:<13} {','.join(r['timeline']) or '-':<18} "
                    f"{r['description']}")
 
 

@@ -63,7 +63,7 @@ def overrides(rtt_ms: float, passivity: bool, force_feedback_gain: float = 0.0) 
     """Config overrides of one point (1 kHz: one tick per millisecond)."""
     one_way = max(1, round(rtt_ms / 2.0))
     return {
-        "run.scenario": "wall_contact",
+        "run.motion": "wall_contact",
         "run.delay_ticks": one_way,
         "safety.stale_ticks": 2 * one_way + 20,
         "control.passivity.enabled": passivity,

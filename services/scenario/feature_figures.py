@@ -1,7 +1,7 @@
 """Figures of docs/virtual_walls.md and docs/mapping.md from in-process lockstep runs.
 
 ``python -m services.scenario.feature_figures`` runs the ``virtual_wall`` library
-scenario's configuration and the ``clutch`` operator, and writes
+scenario's configuration and the ``clutch`` motion, and writes
 docs/figures/virtual_wall.png and docs/figures/clutch.png.
 """
 
@@ -23,7 +23,7 @@ __all__ = ["clutch_figure", "main", "virtual_wall_figure"]
 
 def virtual_wall_figure(path: Path) -> Path:
     sc = load_scenario("virtual_wall")
-    cfg = load_config(None, {"run.scenario": sc.operator, **sc.config})
+    cfg = load_config(None, {"run.motion": sc.motion, **sc.config})
     rec = run_reference(cfg).records
     a, zones = rec.arrays, cfg.control.zones.zone_set("master")
     t = np.arange(rec.n) / cfg.run.rate_hz
@@ -49,7 +49,7 @@ def virtual_wall_figure(path: Path) -> Path:
 
 
 def clutch_figure(path: Path) -> Path:
-    cfg = load_config(None, {"run.scenario": "clutch"})
+    cfg = load_config(None, {"run.motion": "clutch"})
     rec = run_reference(cfg).records
     a = rec.arrays
     t = np.arange(rec.n) / cfg.run.rate_hz

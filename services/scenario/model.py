@@ -4,9 +4,9 @@
 
     name = "blackout_contact"           # [a-z0-9_]+
     description = "..."
-    operator = "wall_contact"           # a sim_hw.scenarios name
+    motion = "wall_contact"             # the operator's motion, a sim_hw.motions name
     clock = "sim"                       # or "realtime"
-    max_ticks = 5000                    # or duration_s; neither: the operator script's length
+    max_ticks = 5000                    # or duration_s; neither: the motion's length
     seed = 1                            # default seed of the timeline's network impairments
 
     [config]                            # CellConfig overrides, dotted keys
@@ -49,7 +49,7 @@ from services.config import CellConfig, ConfigError, load_config
 from services.faults.impairment import Impairment
 from services.faults.process import ProcessFault
 from services.scenario.assertions import Assertion
-from sim_hw.scenarios import SCENARIOS
+from sim_hw.motions import MOTIONS
 
 __all__ = ["Scenario", "ScenarioError", "library_names", "load_scenario", "resolve"]
 
@@ -65,7 +65,8 @@ class Scenario(BaseModel):
 
     name: str = Field(pattern=r"^[a-z0-9_]+$", max_length=64)
     description: str = ""
-    operator: str
+    #: The operator's motion (sim_hw.motions); the key was ``operator`` before.
+    motion: str
     clock: Literal["sim", "realtime"] = "sim"
     max_ticks: PositiveInt | None = None
     duration_s: PositiveFloat | None = None
@@ -74,6 +75,14 @@ class Scenario(BaseModel):
     timeline: list[Impairment] = Field(default_factory=list)
     assertions: list[Assertion] = Field(default_factory=list, alias="assert")
     timeout_s: PositiveFloat = 600.0
+
+    @model_validator(mode="before")
+    @classmethod
+    def _renamed(cls, data):
+        if isinstance(data, dict) and "operator" in data:
+            raise ValueError(f"operator: renamed to motion (the operator's motion, e.g. "
+                             f"motion = {data['operator']!r})")
+        return data
 
     @model_validator(mode="before")
     @classmethod
@@ -89,11 +98,11 @@ class Scenario(BaseModel):
 
     @model_validator(mode="after")
     def _check(self):
-        if self.operator not in SCENARIOS:
-            raise ValueError(f"operator: unknown {self.operator!r}; known: {sorted(SCENARIOS)}")
+        if self.motion not in MOTIONS:
+            raise ValueError(f"motion: unknown {self.motion!r}; known: {sorted(MOTIONS)}")
         if self.max_ticks is not None and self.duration_s is not None:
             raise ValueError("max_ticks, duration_s: give one of them, not both")
-        reserved = {"impairments", "run.scenario", "run.clock", "run.max_ticks"}
+        reserved = {"impairments", "run.motion", "run.clock", "run.max_ticks"}
         clash = sorted(reserved & set(self.config))
         if clash:
             raise ValueError(f"config: {clash} are set by the scenario's own fields")
@@ -125,7 +134,7 @@ class Scenario(BaseModel):
             ticks = round(self.duration_s * rate)
         overrides.setdefault("transport.prefix", prefix or f"scn-{uuid.uuid4().hex[:10]}")
         overrides.update({
-            "run.scenario": self.operator,
+            "run.motion": self.motion,
             "run.clock": self.clock,
             "impairments": [e.model_dump(mode="json") for e in self.timeline],
         })
@@ -158,8 +167,12 @@ def resolve(name_or_path: str | Path) -> Path:
     lib = _library() / f"{name_or_path}.toml"
     if lib.is_file():
         return Path(str(lib))
+    known = f"known fault scenarios: {library_names()}"
+    if str(name_or_path) in MOTIONS:  # the other word: a motion is what the hand does
+        raise ScenarioError(f"{name_or_path} is a motion (the operator's script), not a fault "
+                            f"scenario: teleop demo --motion {name_or_path}; {known}")
     raise ScenarioError(f"{name_or_path}: no such file and no library scenario of that name; "
-                        f"known: {library_names()}")
+                        f"{known}")
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

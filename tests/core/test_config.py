@@ -56,7 +56,7 @@ def test_config_show_prints_toml_that_reads_back_with_the_sets_applied(tmp_path)
     from services.cli import app
 
     sets = ["run.rate_hz=500", "safety.auto_engage=false", "run.realtime_priority=off",
-            "run.scenario=free_space",
+            "run.motion=free_space",
             'transport.json5_overrides={"transport/link/tx/lease" = 3000}']
     args = ["config", "show", *[a for item in sets for a in ("--set", item)]]
     result = CliRunner().invoke(app, args, env={})
@@ -66,7 +66,7 @@ def test_config_show_prints_toml_that_reads_back_with_the_sets_applied(tmp_path)
     back = load_config(shown, environ={})
     assert back == load_config(overrides={"run.rate_hz": 500, "safety.auto_engage": False,
                                           "run.realtime_priority": "off",
-                                          "run.scenario": "free_space",
+                                          "run.motion": "free_space",
                                           "transport.json5_overrides": {
                                               "transport/link/tx/lease": 3000}}, environ={})
     assert back.run.realtime_priority is None and back.slave_site.physics.control_period_s == 0.002
@@ -86,10 +86,10 @@ def test_a_bad_set_is_an_error_naming_it(item, named):
 
 def test_file_then_environment_then_overrides(tmp_path):
     toml = tmp_path / "cell.toml"
-    toml.write_text('cell = "lab1"\n[run]\ndelay_ticks = 3\nscenario = "free_space"\n')
+    toml.write_text('cell = "lab1"\n[run]\ndelay_ticks = 3\nmotion = "free_space"\n')
     env = {"TELEOP__RUN__DELAY_TICKS": "5", "TELEOP__SAFETY__AUTO_ENGAGE": "false"}
-    cfg = load_config(toml, {"run.scenario": "release"}, environ=env)
-    assert (cfg.cell, cfg.run.delay_ticks, cfg.run.scenario) == ("lab1", 5, "release")
+    cfg = load_config(toml, {"run.motion": "release"}, environ=env)
+    assert (cfg.cell, cfg.run.delay_ticks, cfg.run.motion) == ("lab1", 5, "release")
     assert cfg.safety.auto_engage is False
     as_json = tmp_path / "cell.json"
     as_json.write_text(json.dumps(cfg.model_dump(mode="json")))
@@ -122,7 +122,7 @@ def test_the_cell_name_reaches_the_key_space():
         ({"run.delay_ticks": 60_001}, "run.delay_ticks"),
         ({"run.max_ticks": 10**9}, "run.max_ticks"),
         ({"run.hw_watchdog_ticks": 5000}, "run.hw_watchdog_ticks"),
-        ({"run.scenario": "nosuch"}, "run.scenario"),
+        ({"run.motion": "nosuch"}, "run.motion"),
         ({"run.cpu_affinity": {"master": [4096]}}, "run.cpu_affinity"),
         ({"safety.hold_bandwidth_rad_per_s": 1e308}, "safety.hold_bandwidth_rad_per_s"),
         ({"safety.stale_ticks": 10**21}, "safety.stale_ticks"),

@@ -194,8 +194,8 @@ def test_environment_values_are_accepted_or_named(tmp_path, path, value, extra):
 
 
 ARGS = st.fixed_dictionaries({}, optional={
-    "--scenario": st.one_of(st.sampled_from(["demo", "free_space", "nosuch", "a/b", "", "*"]),
-                            st.text(max_size=8)),
+    "--motion": st.one_of(st.sampled_from(["demo", "free_space", "nosuch", "a/b", "", "*"]),
+                          st.text(max_size=8)),
     "--orientation": st.one_of(st.sampled_from(["euler_params", "euler_zyz", "quat"]),
                                st.text(max_size=6)),
     "--delay-ticks": st.one_of(st.sampled_from(["1", "0", "-3", "1e3", "inf", str(10**12),
@@ -213,43 +213,49 @@ def test_sim_arguments_are_run_or_refused_cleanly(tmp_path, args):
     field."""
     argv = ["sim"] + [x for flag, value in args.items() for x in (flag, value)]
     result = CliRunner().invoke(app, argv, env={"TELEOP__RUN__MAX_TICKS": "3"})
-    fields = {"--scenario": "run.scenario", "--orientation": "control.orientation",
+    fields = {"--motion": "run.motion", "--orientation": "control.orientation",
               "--delay-ticks": "delay"}
     _check(result, [n for flag in args for n in (flag, fields[flag])], ran=True)
 
 
 @settings(max_examples=15, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
-@given(scenario=st.one_of(st.sampled_from(["nosuch", "a/b", "", "demo "]), st.text(max_size=8)),
+@given(motion=st.one_of(st.sampled_from(["nosuch", "a/b", "", "demo "]), st.text(max_size=8)),
        clock=st.sampled_from([None, "sim", "wall", ""]))
-def test_demo_refuses_an_unknown_scenario_or_clock_before_starting(scenario, clock):
-    from sim_hw.scenarios import SCENARIOS
+def test_demo_refuses_an_unknown_motion_or_clock_before_starting(motion, clock):
+    from sim_hw.motions import MOTIONS
 
-    if scenario in SCENARIOS and clock in (None, "sim"):
+    if motion in MOTIONS and clock in (None, "sim"):
         return  # a valid demo: a real run, not this test's business
-    argv = ["demo", "--no-record", "--scenario", scenario] + ([] if clock is None
-                                                                else ["--clock", clock])
+    argv = ["demo", "--no-record", "--motion", motion] + ([] if clock is None
+                                                            else ["--clock", clock])
     result = CliRunner().invoke(app, argv, env={})
-    _check(result, ["--scenario", "--clock"])
+    _check(result, ["--motion", "--clock"])
     assert result.exit_code == 2
-    if scenario not in SCENARIOS:  # the flag's choices, every scenario named
-        assert all(name in result.output for name in SCENARIOS), result.output
+    if motion not in MOTIONS:  # the flag's choices, every motion named
+        assert all(name in result.output for name in MOTIONS), result.output
 
 
 @pytest.mark.parametrize("argv", [
-    ["demo", "--scenario", "nosuch"], ["sim", "--scenario", "nosuch"],
-    ["up", "--scenario", "nosuch"],
+    ["demo", "--motion", "nosuch"], ["sim", "--motion", "nosuch"],
+    ["up", "--motion", "nosuch"],
 ])
-def test_an_unknown_scenario_lists_the_names(argv):
-    from sim_hw.scenarios import SCENARIOS
+def test_an_unknown_motion_lists_the_names(argv):
+    from sim_hw.motions import MOTIONS
 
     result = CliRunner().invoke(app, argv, env={})
     assert result.exit_code == 2
     assert "'nosuch' is not one of" in result.output
-    assert all(f"'{name}'" in result.output for name in SCENARIOS), result.output
+    assert all(f"'{name}'" in result.output for name in MOTIONS), result.output
 
 
-def test_an_unknown_scenario_in_the_config_lists_the_names():
-    result = CliRunner().invoke(app, ["sim", "--set", "run.scenario=nosuch"], env={})
+def test_an_unknown_motion_in_the_config_lists_the_names():
+    result = CliRunner().invoke(app, ["sim", "--set", "run.motion=nosuch"], env={})
     assert result.exit_code == 2
-    assert "run.scenario: unknown operator scenario 'nosuch'; known: [" in result.output
+    assert "run.motion: unknown motion 'nosuch'; known: [" in result.output
+
+
+def test_the_old_run_scenario_field_is_refused_naming_the_new_one():
+    result = CliRunner().invoke(app, ["sim", "--set", "run.scenario=demo"], env={})
+    assert result.exit_code == 2
+    assert "run.scenario is now run.motion" in result.output, result.output

@@ -16,7 +16,7 @@ from services.scenario.cli import scenario_app
 GOOD = """
 name = "tiny"
 description = "a test"
-operator = "free_space"
+motion = "free_space"
 max_ticks = 1200
 seed = 4
 
@@ -50,7 +50,7 @@ def write(tmp_path, text: str, name: str = "tiny.toml"):
 def test_a_scenario_file_becomes_a_cell_config(tmp_path):
     sc = load_scenario(write(tmp_path, GOOD))
     cfg = sc.cell_config()
-    assert cfg.run.scenario == "free_space" and cfg.run.max_ticks == 1200
+    assert cfg.run.motion == "free_space" and cfg.run.max_ticks == 1200
     assert cfg.safety.stale_ticks == 30
     assert [e.kind for e in cfg.impairments] == ["loss", "kill"]
     assert cfg.impairments[0].seed == 4, "the scenario's seed reaches its impairments"
@@ -61,7 +61,8 @@ def test_a_scenario_file_becomes_a_cell_config(tmp_path):
 @pytest.mark.parametrize(("change", "expected"), [
     (("probability = 0.1", "probability = 2"), "tiny.toml: invalid scenario"),
     (("probability = 0.1", "probability = 2"), "timeline.0.loss.probability"),
-    (('operator = "free_space"', 'operator = "juggling"'), "operator: unknown 'juggling'"),
+    (('motion = "free_space"', 'motion = "juggling"'), "motion: unknown 'juggling'"),
+    (('motion = "free_space"', 'operator = "free_space"'), "operator: renamed to motion"),
     (('event = "k"', 'event = "nope"'), "event 'nope' is not in the timeline"),
     (("ticks = 31", "tick = 31"), "assert.0.hold_within.tick"),
     (('"safety.stale_ticks" = 30', '"safety.stale_tick" = 30'), "safety.stale_tick"),
@@ -244,7 +245,7 @@ def test_a_bad_clock_form_fails_at_load_naming_the_field(tmp_path, form, message
 
     inline = "{ " + ", ".join(f"{k} = {json.dumps(v)}" for k, v in form.items()) + " }"
     path = tmp_path / "bad.toml"
-    path.write_text('name = "bad"\ndescription = "x"\noperator = "free_space"\n'
+    path.write_text('name = "bad"\ndescription = "x"\nmotion = "free_space"\n'
                     'max_ticks = 100\n[[assert]]\nkind = "signal"\nquantity = "age_s"\n'
                     f'max = 5\nrealtime = {inline}\n')
     with pytest.raises(ScenarioError, match=re.escape(message)):

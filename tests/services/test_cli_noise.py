@@ -50,7 +50,7 @@ def test_the_summary_gives_every_metric_its_unit_and_labels_the_transitions():
     from teleop_records.summary import UNITS
 
     metrics = dict.fromkeys(UNITS, 1.0)
-    summary = {"scenario": "demo", "clock": "sim", "ticks": 3, "metrics": metrics,
+    summary = {"motion": "demo", "clock": "sim", "ticks": 3, "metrics": metrics,
                "loops": {}, "rejected": {},
                "states": [{"tick": 21, "side": "master", "change": "ALIGNING->ENGAGED"}]}
     console = Console(record=True, width=200)

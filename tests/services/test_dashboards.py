@@ -28,7 +28,7 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    config = load_config(overrides={"run.scenario": "demo", "run.max_ticks": 1200})
+    config = load_config(overrides={"run.motion": "demo", "run.max_ticks": 1200})
     out = tmp_path_factory.mktemp("run")
     run, _ = record_reference(config, out / "recording.rrd")
     return config, run, out

@@ -109,7 +109,7 @@ def test_teleop_estop_holds_a_realtime_cell_whose_slave_controller_is_frozen():
     commands are ignored), and the clear re-engages the cell without a jump."""
     config = load_config(overrides={
         "transport.prefix": unique_prefix(), "run.clock": "realtime",
-        "run.scenario": "wall_contact", "run.max_ticks": 20000}, environ={})
+        "run.motion": "wall_contact", "run.max_ticks": 20000}, environ={})
     done: dict = {}
 
     def control(procs, run):

@@ -16,7 +16,7 @@ pytestmark = pytest.mark.timeout(300)
 TIGHT = """
 name = "too_tight"
 description = "free space with a tracking bound no controller can meet"
-operator = "free_space"
+motion = "free_space"
 clock = "sim"
 max_ticks = 900
 
@@ -103,8 +103,20 @@ def test_run_all_refuses_an_unknown_name_and_a_bad_clock():
 ])
 def test_a_scenario_with_a_number_out_of_bounds_is_refused_naming_it(tmp_path, line, field):
     path = tmp_path / "bad.toml"
-    path.write_text(f'name = "bad"\noperator = "demo"\n{line}\n')
+    path.write_text(f'name = "bad"\nmotion = "demo"\n{line}\n')
     result = CliRunner().invoke(app, ["scenario", "run", str(path), "--no-record"])
     assert result.exit_code == 2, result.output
     assert "bad.toml" in result.output and field in result.output
     assert isinstance(result.exception, SystemExit)
+
+
+def test_a_motion_given_as_a_fault_scenario_is_refused_naming_both_words():
+    """``teleop scenario run wall_contact``: wall_contact is the operator's motion; the error
+    says so, how to run it, and lists the fault scenarios."""
+    from services.scenario import library_names
+
+    result = CliRunner().invoke(app, ["scenario", "run", "wall_contact", "--no-record"])
+    assert result.exit_code == 2, result.output
+    assert ("wall_contact is a motion (the operator's script), not a fault scenario: "
+            "teleop demo --motion wall_contact") in " ".join(result.output.split())
+    assert all(name in result.output for name in library_names()), result.output

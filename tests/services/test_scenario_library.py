@@ -38,7 +38,7 @@ def test_library_scenario_passes(name, tmp_path):
 
 def _scenario(timeline, ticks=1500, **config) -> Scenario:
     return Scenario.model_validate({
-        "name": "adhoc", "operator": "free_space", "max_ticks": ticks, "seed": 21,
+        "name": "adhoc", "motion": "free_space", "max_ticks": ticks, "seed": 21,
         "config": config, "timeline": timeline,
         "assert": [{"kind": "all_finite"}],
     })

@@ -61,7 +61,7 @@ def _kill_at(service: str, tick: int, then=None):
 
 @pytest.mark.slow
 def test_killing_the_master_sends_the_slave_to_hold_within_stale_ticks():
-    config = cell_config(**{"run.scenario": "free_space", "run.max_ticks": 3500})
+    config = cell_config(**{"run.motion": "free_space", "run.max_ticks": 3500})
     run = run_cell(config, control=_kill_at("master", 1500))
     assert run.exit_codes["master"] == -signal.SIGKILL
     rec = run.records
@@ -76,7 +76,7 @@ def test_killing_the_master_sends_the_slave_to_hold_within_stale_ticks():
 
 @pytest.mark.slow
 def test_killing_the_slave_makes_the_master_fade():
-    config = cell_config(**{"run.scenario": "free_space", "run.max_ticks": 3500})
+    config = cell_config(**{"run.motion": "free_space", "run.max_ticks": 3500})
     run = run_cell(config, control=_kill_at("slave", 1500))
     rec = run.records
     fades = [t for t, c in transitions(rec, "master") if c == "ENGAGED->FADE"]
@@ -91,7 +91,7 @@ def test_killing_the_slave_makes_the_master_fade():
 
 @pytest.mark.slow
 def test_restarted_master_rejoins_and_the_pair_reengages_without_a_jump():
-    config = cell_config(**{"run.scenario": "free_space", "run.max_ticks": 7000})
+    config = cell_config(**{"run.motion": "free_space", "run.max_ticks": 7000})
     restarted = threading.Event()
 
     def restart(procs, run):

@@ -80,7 +80,7 @@ def test_both_realtime_hardware_loops_run_on_one_epoch():
 
     config = load_config(overrides={
         "transport.prefix": unique_prefix(), "run.clock": "realtime",
-        "run.scenario": "free_space", "run.max_ticks": 300,
+        "run.motion": "free_space", "run.max_ticks": 300,
     })
     run = run_cell(config, timeout_s=120)
     assert run.ok, run.logs

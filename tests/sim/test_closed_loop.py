@@ -1,6 +1,6 @@
 """The paper's claims, shown on the closed loop (one process, lockstep 1 kHz, real pybullet).
 
-Each scenario runs once per module (fixtures) and several tests read its records.
+Each motion runs once per module (fixtures) and several tests read its records.
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from teleop_records.summary import build_summary, lyapunov_series, metrics_conte
 IDEAL_MASTER = {"master_site.friction.enabled": False, "control.preload": False}
 
 
-def run(scenario: str, **overrides):
-    config = load_config(overrides={"run.scenario": scenario, **overrides})
+def run(motion: str, **overrides):
+    config = load_config(overrides={"run.motion": motion, **overrides})
     return config, run_reference(config)
 
 
@@ -132,7 +132,7 @@ def test_preload_function_halves_the_force_reflection_error_without_limit_cycle(
 
 def _fig1(orientation: str):
     config = load_config(
-        overrides={"run.scenario": "fig1_rotation", "control.orientation": orientation}
+        overrides={"run.motion": "fig1_rotation", "control.orientation": orientation}
     )
     law = []
 
@@ -157,7 +157,7 @@ def test_fig1_euler_angles_demand_unbounded_torques_euler_parameters_stay_smooth
 
 
 @pytest.mark.slow
-def test_same_scenario_twice_is_bit_identical():
+def test_same_motion_twice_is_bit_identical():
     overrides = {"run.max_ticks": 1500}
     _, a = run("demo", **overrides)
     _, b = run("demo", **overrides)

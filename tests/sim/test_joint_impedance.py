@@ -112,8 +112,8 @@ def _late_slave_loop(held: bool, late_ticks: int, ticks: int = 3000):
     """The reference loop, but each slave torque reaches its arm ``late_ticks`` late, through
     the wire and the hardware's rule (plain torque, or held with the law's linearisation)."""
     cfg = load_config(None, {"run": {"max_ticks": ticks}}, environ={})
-    scenario = build.scenario_of(cfg)
-    master_arm, slave_arm = build.build_master_arm(cfg, scenario), build.build_slave_arm(cfg)
+    motion = build.motion_of(cfg)
+    master_arm, slave_arm = build.build_master_arm(cfg, motion), build.build_slave_arm(cfg)
     master, slave = build.build_master_control(cfg), build.build_slave_control(cfg)
     to_slave, to_master = _DelayLine(1), _DelayLine(1)
     pub = StreamPublisher(None, "cell0/slave")

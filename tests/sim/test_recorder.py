@@ -1,6 +1,6 @@
 """RerunSink: a short reference run recorded into a real .rrd and read back.
 
-One 1500-tick run of the demo scenario is recorded once per module (about 3 s); the tests
+One 1500-tick run of the demo motion is recorded once per module (about 3 s); the tests
 check the file with ``rerun rrd verify``, the row count of every per-tick stream, the
 bit-for-bit round trip of the records and that the metrics from the file equal those from
 memory.
@@ -25,7 +25,7 @@ TICKS = 1500
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
-    config = load_config(overrides={"run.scenario": "demo", "run.max_ticks": TICKS})
+    config = load_config(overrides={"run.motion": "demo", "run.max_ticks": TICKS})
     path = tmp_path_factory.mktemp("rec") / "run.rrd"
     run, stats = record_reference(config, path, recording_id="test-run", batch_ticks=400)
     return config, run, stats, path, load_recording(path)

@@ -15,7 +15,7 @@ them (docs/deployment.md, "Docker Compose").
 Compose as a user runs it: ``docker compose`` (v2) where the plugin is there, else Debian's
 ``docker-compose`` (1.29, this machine), with the project's compose.yaml and deploy/ as they
 are, plus an override file of environment variables only (the run's key prefix, the lockstep
-settings of the tests, the outage run's scenario). The image's base is $TELEOP_BASE_IMAGE
+settings of the tests, the outage run's motion). The image's base is $TELEOP_BASE_IMAGE
 when set (e.g. python:3.11-slim where a registry is reachable), else the local Debian root of
 .ci/base-image (cached). The telemetry reaches the test through one collector container per
 site, a client of that site's router (``python -m services.deployment.collect`` in the image).
@@ -149,7 +149,7 @@ def stack_factory(image, tmp_path):
 def test_the_demo_runs_through_the_containers_and_equals_the_reference(stack_factory):
     stack = stack_factory(lockstep_environment(), recorder=True)
     cfg = stack.config
-    assert cfg.run.scenario == "demo" and cfg.run.max_ticks is None  # the whole demo
+    assert cfg.run.motion == "demo" and cfg.run.max_ticks is None  # the whole demo
     try:
         collector = stack.start()
         finished = stack.wait_services(timeout=420)
@@ -173,7 +173,7 @@ def test_the_demo_runs_through_the_containers_and_equals_the_reference(stack_fac
 
 def test_stopping_the_central_router_container_sends_both_sides_safe_and_they_reengage(
         stack_factory):
-    stack = stack_factory(lockstep_environment(**{"run.scenario": "free_space",
+    stack = stack_factory(lockstep_environment(**{"run.motion": "free_space",
                                                   "run.max_ticks": 60000}))
     cfg = stack.config
     try:

@@ -60,7 +60,7 @@ def test_lockstep_across_three_hosts_equals_the_loopback_reference(tmp_path):
 
 @pytest.mark.slow
 def test_router_outage_sends_both_sides_safe_and_they_reengage(tmp_path):
-    cfg = config(**{"run.scenario": "free_space", "run.max_ticks": 60000})
+    cfg = config(**{"run.motion": "free_space", "run.max_ticks": 60000})
     with Hosts() as hosts:
         sites = TwoSites(hosts, cfg, tmp_path)
         try:

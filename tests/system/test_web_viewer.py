@@ -53,7 +53,7 @@ def served(tmp_path_factory):
     """A short demo recording served by ``replay(..., web=True)``, the page open in Chromium.
     Yields (browser, rrd path, directory)."""
     out = tmp_path_factory.mktemp("web")
-    config = load_config(overrides={"run.scenario": "demo", "run.max_ticks": TICKS})
+    config = load_config(overrides={"run.motion": "demo", "run.max_ticks": TICKS})
     record_reference(config, out / "recording.rrd", recording_id=RECORDING_ID)
     sinks = SinkConfig(web=True, web_port=free_port(), web_grpc_port=free_port())
     server = replay(out / "recording.rrd", web=True, web_port=sinks.web_port,
@@ -168,7 +168,7 @@ def test_the_served_recording_costs_no_cpu_while_nobody_watches(tmp_path):
     from services.bench.procstat import process_cpu_s as _cpu_s
 
     rrd = tmp_path / "recording.rrd"
-    config = load_config(overrides={"run.scenario": "demo", "run.max_ticks": 100})
+    config = load_config(overrides={"run.motion": "demo", "run.max_ticks": 100})
     record_reference(config, rrd, recording_id=RECORDING_ID)
     server = replay(rrd, web=True, web_port=free_port(), grpc_port=free_port(), wait=False)
     try:

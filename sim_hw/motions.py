@@ -1,6 +1,9 @@
-"""Scripted operators: what the simulated hand wants, tick by tick (named scenarios).
+"""Scripted operators: what the simulated hand wants, tick by tick (named motions).
 
-A scenario is a sequence of :class:`Segment` s. Targets are written in the **common frame**
+A motion is what the operator's hand does (``teleop demo --motion NAME``, ``run.motion``);
+a fault scenario (services/scenario, ``teleop scenario run``) names the motion it runs.
+
+Each motion is a sequence of :class:`Segment` s. Targets are written in the **common frame**
 (the slave's workspace, where the wall is) as offsets from the start pose: an operator script
 says "move 12 cm toward the wall and push", whatever the master's size. The master site maps
 them back into the master's workspace (``WorkspaceMapping.unmap_pose``) before the hand model
@@ -20,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SCENARIOS", "OperatorTarget", "Scenario", "Segment", "get_scenario"]
+__all__ = ["MOTIONS", "Motion", "OperatorTarget", "Segment", "get_motion"]
 
 PHASES = ("free", "approach", "hold", "release", "settle")
 
@@ -66,7 +69,7 @@ def _min_jerk(tau: float) -> float:
 
 
 @dataclass(frozen=True)
-class Scenario:
+class Motion:
     """A named operator script; ``target(t_s)`` is deterministic and pure."""
 
     name: str
@@ -143,13 +146,13 @@ _RELEASE = (
     Segment(3.0, (0.10, 0.08, 0.02), (0.0, 0.3, 0.0), grip=0.0, phase="release"),
 )
 
-SCENARIOS: dict[str, Scenario] = {
+MOTIONS: dict[str, Motion] = {
     s.name: s
     for s in (
-        Scenario("free_space", "free-space moves with orientation changes (~0.1 m/s)", _FREE),
-        Scenario("wall_contact", "move to the wall, push and hold", _CONTACT),
-        Scenario("release", "move, then let go while moving: the system comes to rest", _RELEASE),
-        Scenario(
+        Motion("free_space", "free-space moves with orientation changes (~0.1 m/s)", _FREE),
+        Motion("wall_contact", "move to the wall, push and hold", _CONTACT),
+        Motion("release", "move, then let go while moving: the system comes to rest", _RELEASE),
+        Motion(
             "fig1_rotation",
             "rotation about x starting at the identity (the paper's Fig. 1)",
             (
@@ -158,7 +161,7 @@ SCENARIOS: dict[str, Scenario] = {
                 Segment(2.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
             ),
         ),
-        Scenario(
+        Motion(
             "clutch",
             "push 6 cm, clutch and bring the master back, release and push 6 cm again",
             (
@@ -172,7 +175,7 @@ SCENARIOS: dict[str, Scenario] = {
                 Segment(0.5, (0.0, 0.06, 0.0)),
             ),
         ),
-        Scenario(
+        Motion(
             "demo",
             "free space, contact with the wall and holding, back off, let go (~11.5 s)",
             (
@@ -190,9 +193,9 @@ SCENARIOS: dict[str, Scenario] = {
 }
 
 
-def get_scenario(name: str) -> Scenario:
-    """The scenario called ``name``; ``ValueError`` listing the known names otherwise."""
+def get_motion(name: str) -> Motion:
+    """The motion called ``name``; ``ValueError`` listing the known names otherwise."""
     try:
-        return SCENARIOS[name]
+        return MOTIONS[name]
     except KeyError:
-        raise ValueError(f"scenario: unknown {name!r}; known: {sorted(SCENARIOS)}") from None
+        raise ValueError(f"motion: unknown {name!r}; known: {sorted(MOTIONS)}") from None
