@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim_hw.scenarios import PHASES
+from sim_hw.motions import PHASES
 from teleop_records.records import Records, Transition, record_fields
 from teleop_wire import SCHEMA_VERSION, DecodeError
 from teleop_wire.binary import HEADER, HEADER_SIZE, MAGIC, TYPE_TELEMETRY, read_header

@@ -21,7 +21,7 @@ import subprocess
 
 import pytest
 
-from services.deploy.launch import wait_all
+from services.deployment.launch import wait_all
 from tests.support.configs import cell_config
 from tests.support.netns import Hosts, netns_unavailable
 from tests.support.twosite_checks import assert_equals_reference, assert_outage, outage
@@ -60,7 +60,7 @@ def test_lockstep_across_three_hosts_equals_the_loopback_reference(tmp_path):
 
 @pytest.mark.slow
 def test_router_outage_sends_both_sides_safe_and_they_reengage(tmp_path):
-    cfg = config(**{"run.scenario": "free_space", "run.max_ticks": 60000})
+    cfg = config(**{"run.motion": "free_space", "run.max_ticks": 60000})
     with Hosts() as hosts:
         sites = TwoSites(hosts, cfg, tmp_path)
         try:
