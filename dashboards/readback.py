@@ -50,10 +50,16 @@ class Recording:
     rejections: list[dict] = field(default_factory=list)
 
     def config(self):
-        """The run's ``services.config.CellConfig``, if the recording holds it."""
+        """The run's ``services.config.CellConfig``, if the recording holds it. A recording
+        written before ``run.scenario`` became ``run.motion`` is read with the field renamed
+        (a recording is data: it stays readable; a config file with the old name is refused)."""
         if self.config_json is None:
             return None
-        return CellConfig.model_validate_json(self.config_json)
+        data = json.loads(self.config_json)
+        run = data.get("run")
+        if isinstance(run, dict) and "scenario" in run and "motion" not in run:
+            run["motion"] = run.pop("scenario")
+        return CellConfig.model_validate(data)
 
 
 def verify_rrd(path: str | Path, timeout_s: float = 120.0) -> tuple[bool, str]:

@@ -8,6 +8,9 @@ memory.
 
 from __future__ import annotations
 
+import json
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from rerun.chunk import RrdReader
@@ -145,3 +148,11 @@ def test_static_scene_holds_both_arms_and_the_environment(recorded):
             f"{paths.ENVIRONMENT}/wall", paths.CONFIG} <= static
     assert any(p.startswith("/slave/lbr_iiwa/visual_geometries/") for p in static)
     assert any(p.startswith("/master/kraft_master/visual_geometries/") for p in static)
+
+
+def test_a_recording_from_before_the_motion_rename_reads_back(recorded):
+    """Recordings written while the field was ``run.scenario`` keep their config."""
+    config, _, _, _, recording = recorded
+    old = json.loads(recording.config_json)
+    old["run"]["scenario"] = old["run"].pop("motion")
+    assert replace(recording, config_json=json.dumps(old)).config() == config
