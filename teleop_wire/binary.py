@@ -180,7 +180,7 @@ _COMMANDS = {i: PeerCommand(i) for i in range(PEER_COMMAND_BITS + 1)}
 
 
 
-def _vector(name: str, value, length: int | None = None) -> np.ndarray:
+def _vector(name: str, value: object, length: int | None = None) -> np.ndarray:
     arr = np.asarray(value, dtype=F8)
     if arr.ndim != 1 or (length is not None and arr.shape[0] != length):
         raise ValueError(f"{name}: cannot encode shape {arr.shape}")
@@ -193,7 +193,7 @@ def _floats(buf: bytes, offset: int, count: int) -> np.ndarray:
     return np.frombuffer(buf, dtype=F8, count=count, offset=offset)
 
 
-def _body_prefix(buf: bytes, fmt, name: str) -> tuple:
+def _body_prefix(buf: bytes, fmt: struct.Struct, name: str) -> tuple:
     if len(buf) < JOINT_FLOATS_OFFSET:
         raise DecodeError("undecodable", f"{name}: truncated before the body")
     *values, reserved = fmt.unpack_from(buf, 64)

@@ -22,6 +22,7 @@ import json
 import struct
 import zlib
 from collections.abc import Callable
+from typing import Any, NoReturn
 
 from pydantic import ValidationError
 
@@ -75,7 +76,7 @@ MESSAGE_TYPES: dict[int, type[MessageBase]] = {
     TYPE_ESTOP_STATE: EStopState,
 }
 
-_ENCODERS: dict[type, Callable[[MessageBase], bytes]] = {
+_ENCODERS: dict[type, Callable[[Any], bytes]] = {
     JointState: encode_joint_state,
     TorqueCommand: encode_torque_command,
     PeerPose: encode_peer_pose,
@@ -135,7 +136,8 @@ def decode(
         raise DecodeError("undecodable", f"{type(exc).__name__}: {exc}") from None
 
 
-def _decode(buf, expected_type, limits: SanityLimits) -> MessageBase:
+def _decode(buf: object, expected_type: type | tuple[type, ...] | None,
+            limits: SanityLimits) -> MessageBase:
     if type(buf) is not bytes:
         if not isinstance(buf, bytes | bytearray | memoryview):
             raise DecodeError("undecodable", f"not a bytes-like object: {type(buf).__name__}")
@@ -163,7 +165,7 @@ def _decode(buf, expected_type, limits: SanityLimits) -> MessageBase:
     return _DECODERS[type_id](body, read_header(body), limits)
 
 
-def _is_expected(cls: type, expected_type) -> bool:
+def _is_expected(cls: type, expected_type: type | tuple[type, ...]) -> bool:
     if isinstance(expected_type, tuple):
         return cls in expected_type
     return cls is expected_type
@@ -184,7 +186,7 @@ def encode_json_body(msg: MessageBase, type_id: int) -> bytes:
     return b"".join((pack_header(msg, type_id), JSON_BODY.pack(len(data)), data))
 
 
-def _reject_constant(name: str):
+def _reject_constant(name: str) -> NoReturn:
     raise DecodeError("non_finite", f"JSON constant {name}")
 
 

@@ -210,7 +210,8 @@ class StreamFilter:
             return _REJECT["wrong_sender"]
         if self._ring[msg.seq % self.replay_window] == (msg.seq, msg.stamp_ns):
             return _REJECT["duplicate"]
-        resynced, released, dropped = False, (), 0
+        resynced, dropped = False, 0
+        released: tuple[MessageBase, ...] = ()
         if self.last_stamp_ns >= 0:  # a track exists
             if self._continuous(msg, self.last_seq, self.last_stamp_ns, self._last_rx_ns,
                                 now_ns):

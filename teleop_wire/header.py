@@ -20,7 +20,7 @@ new values and a schema-version bump if old receivers must not see them. The saf
 from __future__ import annotations
 
 import enum
-from typing import Annotated, ClassVar, Final
+from typing import Annotated, ClassVar, Final, TypeVar
 
 import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
@@ -87,6 +87,8 @@ class MessageBase(BaseModel):
 
     #: Wire type id of the concrete message (docs/protocol.md); set by each subclass.
     TYPE_ID: ClassVar[int] = 0
+    #: The body's fields, in wire order; set by each subclass.
+    BODY_FIELDS: ClassVar[tuple[str, ...]] = ()
 
     schema_version: Annotated[int, AfterValidator(_check_version)] = SCHEMA_VERSION
     sender_id: SenderId
@@ -116,7 +118,10 @@ class MessageBase(BaseModel):
 _set = object.__setattr__
 
 
-def construct(cls: type[MessageBase], fields: dict) -> MessageBase:
+M = TypeVar("M", bound=MessageBase)
+
+
+def construct(cls: type[M], fields: dict) -> M:
     """``cls.model_construct(**fields)`` for a complete, already checked ``fields`` dict.
 
     The fast equivalent of ``Model.model_construct(**fields)`` with every field given: the

@@ -120,6 +120,8 @@ def receive(
                 on_release(held)
     if not verdict.accepted:
         if not verdict.held:
-            counters.add(verdict.reason)
+            reason = verdict.reason
+            assert reason is not None, "a rejected verdict names its reason"
+            counters.add(reason)
         return None
     return msg

@@ -59,7 +59,8 @@ class _Float64Vector:
     def __init__(self, length: int | None = None) -> None:
         self.length = length
 
-    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler):
+    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler,
+                                     ) -> core_schema.CoreSchema:
         return core_schema.no_info_plain_validator_function(
             self.validate,
             serialization=core_schema.plain_serializer_function_ser_schema(
@@ -193,7 +194,7 @@ class TorqueCommand(MessageBase):
         if held != (self.impedance is not None):
             raise ValueError("impedance: given exactly when mode is IMPEDANCE")
         block = self.tau
-        if held:
+        if self.impedance is not None:  # held (checked above)
             if self.impedance.shape != (IMPEDANCE_FLOATS_PER_JOINT * dof,):
                 raise ValueError(f"impedance: expected {IMPEDANCE_FLOATS_PER_JOINT * dof} "
                                  f"values for {dof} joints, got {self.impedance.shape[0]}")

@@ -1,5 +1,6 @@
-"""The type check of teleop_core: ``python -m mypy teleop_core`` with the ``[tool.mypy]``
-configuration of pyproject.toml (every function annotated, numpy's types) passes."""
+"""The type check of the core and the wire protocol: ``python -m mypy teleop_core
+teleop_wire`` with the ``[tool.mypy]`` configuration of pyproject.toml (every function
+annotated, numpy's types) passes."""
 
 from __future__ import annotations
 
@@ -13,15 +14,16 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.slow
-def test_mypy_passes_on_teleop_core(tmp_path):
+def test_mypy_passes_on_teleop_core_and_teleop_wire(tmp_path):
     result = subprocess.run(
         [sys.executable, "-m", "mypy", "--cache-dir", str(tmp_path / "mypy_cache"),
-         "teleop_core"],
+         "teleop_core", "teleop_wire"],
         cwd=ROOT, capture_output=True, text=True, timeout=600,
     )
-    assert result.returncode == 0, f"mypy teleop_core failed:\n{result.stdout}{result.stderr}"
+    assert result.returncode == 0, f"mypy failed:\n{result.stdout}{result.stderr}"
     assert "Success" in result.stdout, result.stdout
 
 
-def test_teleop_core_ships_its_type_marker():
-    assert (ROOT / "teleop_core" / "py.typed").is_file()
+@pytest.mark.parametrize("package", ["teleop_core", "teleop_wire"])
+def test_the_typed_packages_ship_their_type_marker(package):
+    assert (ROOT / package / "py.typed").is_file()
