@@ -146,26 +146,35 @@ class Browser:
             raise BrowserError(f"javascript: {text}")
         return result["result"].get("value")
 
-    def wait_for(self, expression: str, timeout_s: float = 60.0, poll_s: float = 0.25):
-        """Evaluate ``expression`` until it is truthy (errors count as false); its value."""
+    def wait_for(self, expression: str, timeout_s: float = 60.0):
+        """Wait until ``expression`` is truthy (errors count as false); its value. The page
+        checks it itself at every frame it draws (one promise, awaited by Chromium)."""
+        js = ("new Promise(resolve => { const check = () => { let v; try { v = (" + expression
+              + "); } catch (e) { v = undefined; } if (v) resolve(v); "
+              "else requestAnimationFrame(check); }; check(); })")
         deadline = time.monotonic() + timeout_s
-        last = None
-        while time.monotonic() < deadline:
-            try:
-                value = self.evaluate(expression)
-            except BrowserError as exc:
-                value, last = None, exc
-            if value:
-                return value
+        last: Exception | None = None
+        while (left := deadline - time.monotonic()) > 0:
+            try:  # an error here (a navigation replaced the page's context): ask the new page
+                return self.evaluate(js, timeout_s=left)
+            except (BrowserError, TimeoutError) as exc:
+                last = exc
             if self.proc.poll() is not None:
                 raise BrowserError(f"chromium exited (code {self.proc.returncode})")
-            time.sleep(poll_s)
         raise BrowserError(f"timed out after {timeout_s} s waiting for {expression!r}"
                            + (f" (last error: {last})" if last else ""))
 
-    def wait_for_python(self, condition, timeout_s: float = 60.0, poll_s: float = 0.5):
+    def next_frame(self, frames: int = 1, timeout_s: float = 30.0) -> None:
+        """Return once the page has drawn ``frames`` more frames (what it shows can only
+        change then)."""
+        self.evaluate("new Promise(resolve => { let n = " + str(int(frames)) + "; const f = "
+                      "() => (--n > 0 ? requestAnimationFrame(f) : resolve(true)); "
+                      "requestAnimationFrame(f); })", timeout_s=timeout_s)
+
+    def wait_for_python(self, condition, timeout_s: float = 60.0, frames: int = 30):
         """Call ``condition()`` (which may talk to the page) until it is truthy; its value.
-        Raises ``BrowserError`` on timeout or if the browser exits."""
+        Between two calls the page draws ``frames`` frames. Raises ``BrowserError`` on
+        timeout or if the browser exits."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             value = condition()
@@ -173,7 +182,7 @@ class Browser:
                 return value
             if self.proc.poll() is not None:
                 raise BrowserError(f"chromium exited (code {self.proc.returncode})")
-            time.sleep(poll_s)
+            self.next_frame(frames)
         raise BrowserError(f"timed out after {timeout_s} s waiting for {condition!r}")
 
     def screenshot(self, path: str | Path | None = None) -> bytes:
@@ -212,8 +221,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("out", type=Path)
     parser.add_argument("--wait-js", default="document.readyState == 'complete'",
                         help="JavaScript expression to wait for before the screenshot")
-    parser.add_argument("--settle-s", type=float, default=3.0,
-                        help="extra time after the condition holds (rendering)")
+    parser.add_argument("--settle-frames", type=int, default=120,
+                        help="frames the page draws after the condition holds (rendering)")
     parser.add_argument("--timeout", type=float, default=60.0)
     parser.add_argument("--size", default="1600x1000")
     args = parser.parse_args(argv)
@@ -221,7 +230,7 @@ def main(argv: list[str] | None = None) -> None:
     with Browser(width, height) as browser:
         browser.open(args.url)
         browser.wait_for(args.wait_js, args.timeout)
-        time.sleep(args.settle_s)
+        browser.next_frame(args.settle_frames)
         browser.screenshot(args.out)
     print(args.out)
 

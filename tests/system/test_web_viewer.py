@@ -97,7 +97,7 @@ def _viewer_store(browser: Browser, rrd, out) -> tuple[object, object]:
             return False
         return _temporal_rows(_store(path)[1]) == expected
 
-    browser.wait_for_python(complete, timeout_s=180, poll_s=1.0)
+    browser.wait_for_python(complete, timeout_s=180, frames=30)
     return _store(path)
 
 
@@ -155,7 +155,7 @@ def test_screenshot_shows_the_dashboard_with_both_arms(served):
                 and figures["slave_orange_px"] > 500)
 
     try:
-        browser.wait_for_python(drawn, timeout_s=120, poll_s=2.0)
+        browser.wait_for_python(drawn, timeout_s=120, frames=60)
     except BrowserError:
         pytest.fail(f"the viewer did not draw the recording: {figures} (see {shot_path})")
 
