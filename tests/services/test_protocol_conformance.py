@@ -136,6 +136,7 @@ def test_every_captured_sample_decodes_as_the_document_says(clock, ticks):
     samples = _capture(clock, ticks)
     seen: dict[str, int] = {}
     batches: dict[str, list[int]] = {}
+    pose_seqs: dict[str, list[int]] = {}
     for key, payload in samples:
         side, stream = key.split("/", 1)
         if stream.startswith("telemetry/"):
@@ -150,9 +151,15 @@ def test_every_captured_sample_decodes_as_the_document_says(clock, ticks):
         assert msg["type"] == expected_type, key
         assert msg["sender"].split("/")[-1].startswith(side)
         seen[stream] = seen.get(stream, 0) + 1
+        if stream == "pose":
+            pose_seqs.setdefault(side, []).append(msg["seq"])
     expected = {"pose", "telemetry", "estop"} | (
         {"hw/joint_state", "hw/torque_cmd"} if clock == "sim" else {"clock"})
     assert expected <= set(seen), seen
-    assert seen["pose"] >= ticks  # both sides' poses, those after the tap joined
+    assert set(pose_seqs) == {"master", "slave"}
+    for side, seqs in pose_seqs.items():  # §3: +1 per message (DROP may lose some)
+        assert seqs == sorted(set(seqs)), side
+    if clock == "sim":  # lockstep: one pose per side and tick, all captured (the tap
+        assert seen["pose"] >= ticks  # joined before the services started)
     for service, seqs in batches.items():  # §1: each service numbers its batches from 1
         assert seqs == list(range(seqs[0], seqs[0] + len(seqs))), (service, seqs)
