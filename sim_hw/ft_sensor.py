@@ -23,7 +23,10 @@ import math
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-__all__ = ["FTSensor", "FTSensorConfig", "contact_wrench"]
+__all__ = ["FTSensor", "FTSensorConfig", "contact_wrench", "sensed_contacts"]
+
+#: Noise samples drawn at once (one generator call per this many control periods).
+NOISE_BLOCK = 256
 
 
 class FTSensorConfig(BaseModel):
@@ -50,28 +53,56 @@ class FTSensor:
     def reset(self) -> None:
         """Restart the noise sequence from the seed and empty the filter."""
         self._rng = np.random.default_rng(self.config.seed)
+        self._noise = np.empty((0, 6))
+        self._next = 0
         self._y: np.ndarray | None = None
 
     def measure(self, raw_wrench: np.ndarray) -> np.ndarray:
-        """One sample: ``raw`` + noise, through the low-pass (first sample initialises it)."""
-        x = raw_wrench + self._std * self._rng.standard_normal(6)
+        """One sample: ``raw`` + noise, through the low-pass (first sample initialises it).
+        The noise is drawn ``NOISE_BLOCK`` samples at a time: the generator's stream is the
+        same as one draw of 6 per sample, so the sequence does not depend on the block."""
+        if self._next == len(self._noise):
+            self._noise = self._std * self._rng.standard_normal((NOISE_BLOCK, 6))
+            self._next = 0
+        x = raw_wrench + self._noise[self._next]
+        self._next += 1
         self._y = x if self._y is None else self._y + self._alpha * (x - self._y)
         return self._y.copy()
 
 
-def contact_wrench(client, body: int, links: frozenset[int], point: np.ndarray) -> np.ndarray:
-    """Wrench ``[F; M]`` on ``links`` of ``body`` from other bodies, moments about ``point``."""
-    out = np.zeros(6)
-    for pt in client.getContactPoints():
+def sensed_contacts(contacts, body: int, links: frozenset[int]) -> list[tuple[float, tuple]]:
+    """The contact points of ``contacts`` (``getContactPoints()``, unfiltered) that touch
+    ``links`` of ``body`` from another body, each with the sign that makes its force the
+    force on ``body``: ``[(sign, point), ...]``, empty without contact."""
+    out = []
+    for pt in contacts:
         if pt[1] == body and pt[3] in links and pt[2] != body:
-            sign, pos = 1.0, pt[5]
+            out.append((1.0, pt))
         elif pt[2] == body and pt[4] in links and pt[1] != body:
-            sign, pos = -1.0, pt[6]
-        else:
-            continue
+            out.append((-1.0, pt))
+    return out
+
+
+def contact_wrench(sensed: list[tuple[float, tuple]], point) -> np.ndarray:
+    """Wrench ``[F; M]`` of the ``sensed`` contacts (:func:`sensed_contacts`), moments about
+    ``point`` (3,): per contact ``f = sign (f_n n_B + f_1 d_1 + f_2 d_2)`` at its position on
+    the sensed body, ``M = Σ (p − point) × f``. Plain float arithmetic on pybullet's tuples
+    (the operations and their order are numpy's: the same bits, without an array per
+    contact)."""
+    fx = fy = fz = mx = my = mz = 0.0
+    px, py, pz = point[0], point[1], point[2]
+    for sign, pt in sensed:
+        pos = pt[5] if sign > 0.0 else pt[6]
         n, d1, d2 = pt[7], pt[11], pt[13]
         fn, f1, f2 = pt[9], pt[10], pt[12]
-        f = sign * np.array([fn * n[i] + f1 * d1[i] + f2 * d2[i] for i in range(3)])
-        out[:3] += f
-        out[3:] += np.cross(np.asarray(pos) - point, f)
-    return out
+        x = sign * (fn * n[0] + f1 * d1[0] + f2 * d2[0])
+        y = sign * (fn * n[1] + f1 * d1[1] + f2 * d2[1])
+        z = sign * (fn * n[2] + f1 * d1[2] + f2 * d2[2])
+        rx, ry, rz = pos[0] - px, pos[1] - py, pos[2] - pz
+        fx += x
+        fy += y
+        fz += z
+        mx += ry * z - rz * y
+        my += rz * x - rx * z
+        mz += rx * y - ry * x
+    return np.array([fx, fy, fz, mx, my, mz])

@@ -53,6 +53,17 @@ class ArmState:
         object.__setattr__(self, "qd", _frozen(self.qd))
         object.__setattr__(self, "wrench", _frozen(self.wrench))
 
+    @classmethod
+    def of_own(cls, tick: int, q: np.ndarray, qd: np.ndarray, wrench: np.ndarray) -> ArmState:
+        """A state of float64 arrays that nothing else holds (an implementation's fresh
+        reads): made read-only in place instead of copied."""
+        state = object.__new__(cls)
+        for name, value in (("tick", tick), ("q", q), ("qd", qd), ("wrench", wrench)):
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+            object.__setattr__(state, name, value)
+        return state
+
 
 class ArmHardware(ABC):
     """Abstract arm: torque in, joint state (and wrist wrench) out, one control period a step.
@@ -108,11 +119,13 @@ class ArmHardware(ABC):
         Raises ``ValueError`` naming ``tau`` if it is not a finite (dof,) array. Entries of
         unactuated joints are set to zero, the rest clipped to ±:attr:`effort_limit_nm`.
         """
-        if not (type(tau) is np.ndarray and tau.dtype == np.float64
-                and tau.shape == (self.dof,) and np.isfinite(tau).all()):
-            tau = as_array("tau", tau, (self.dof,))  # names ``tau`` in the error
-        tau = np.where(self.actuated, tau, 0.0)
         limit = self.effort_limit_nm
+        if not (type(tau) is np.ndarray and tau.dtype == np.float64
+                and tau.shape == limit.shape and np.isfinite(tau).all()):
+            tau = as_array("tau", tau, limit.shape)  # names ``tau`` in the error
+        actuated = self.actuated
+        if not actuated.all():
+            tau = np.where(actuated, tau, 0.0)
         clipped = np.minimum(np.maximum(tau, -limit), limit)  # np.clip, without its wrapper
         if (clipped != tau).any():
             self._clipped_ticks += 1

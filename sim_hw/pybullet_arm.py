@@ -54,6 +54,8 @@ class PybulletArm(OwnsClient, ArmHardware):
         self._set_motors = client.setJointMotorControlArray
         self._calc_jacobian = client.calculateJacobian
         self._step_simulation = client.stepSimulation
+        # Only a subclass's own hook needs the joint states of every physics step.
+        self._has_substep_torque = type(self)._substep_torque is not PybulletArm._substep_torque
 
     # -- ArmHardware -------------------------------------------------------------------------
     @property
@@ -80,7 +82,7 @@ class PybulletArm(OwnsClient, ArmHardware):
     def read(self) -> ArmState:
         if self._state is None:
             q, qd = self._joint_states()
-            self._state = ArmState(self._tick, q, qd, self._measured_wrench())
+            self._state = ArmState.of_own(self._tick, q, qd, self._measured_wrench())
         return self._state
 
     def brake(self, q) -> None:
@@ -113,8 +115,11 @@ class PybulletArm(OwnsClient, ArmHardware):
             return
         state = self._state  # read since the last step: the joints are still there
         for i in range(self._physics.substeps):
-            q, qd = (state.q, state.qd) if i == 0 and state is not None else self._joint_states()
-            tau = self._tau_cmd + self._substep_torque(q, qd)
+            tau = self._tau_cmd
+            if self._has_substep_torque:
+                q, qd = ((state.q, state.qd) if i == 0 and state is not None
+                         else self._joint_states())
+                tau = tau + self._substep_torque(q, qd)
             self._set_motors(body, joints, pybullet.TORQUE_CONTROL, forces=tau.tolist())
             self._step_simulation()
             self._substep_done()

@@ -19,7 +19,7 @@ import pybullet
 from pydantic import BaseModel, ConfigDict, Field
 
 from sim_hw.environment import EnvironmentConfig, build_environment
-from sim_hw.ft_sensor import FTSensor, FTSensorConfig, contact_wrench
+from sim_hw.ft_sensor import FTSensor, FTSensorConfig, contact_wrench, sensed_contacts
 from sim_hw.iiwa_urdf import IIWA_TOOL_LINK_INDEX, iiwa_urdf_path
 from sim_hw.physics import PhysicsConfig, make_client
 from sim_hw.pybullet_arm import PybulletArm
@@ -69,6 +69,7 @@ class IiwaSlaveSim(PybulletArm):
         self.environment = build_environment(client, config.environment)
         self._sensed = frozenset({IIWA_TOOL_LINK_INDEX})
         self._sensor = FTSensor(config.ft_sensor, config.physics.control_period_s)
+        self._get_contact_points = client.getContactPoints  # bound once, as the base's calls
         self.reset()
 
     @property
@@ -83,8 +84,10 @@ class IiwaSlaveSim(PybulletArm):
         self._wrench = np.zeros(6)
 
     def _substep_done(self) -> None:
-        point = np.array(self._client.getLinkState(self._body, IIWA_TOOL_LINK_INDEX)[4])
-        self._acc += contact_wrench(self._client, self._body, self._sensed, point)
+        sensed = sensed_contacts(self._get_contact_points(), self._body, self._sensed)
+        if sensed:  # the tool point only where there is a moment to take about it
+            point = self._get_link_state(self._body, IIWA_TOOL_LINK_INDEX)[4]
+            self._acc += contact_wrench(sensed, point)
 
     def _step_done(self) -> None:
         self._raw = self._acc / self._physics.substeps

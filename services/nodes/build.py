@@ -23,6 +23,7 @@ from teleop_core.kinematics import kraft_master, slave_arm
 from teleop_core.safety.state_machine import SafetyMachine
 from teleop_kernels.controllers import CompiledMasterController, CompiledSlaveController
 from teleop_kernels.hand import warm_up as hand_warm_up
+from teleop_kernels.held import warm_up as held_warm_up
 
 __all__ = [
     "build_master_arm",
@@ -72,6 +73,8 @@ def compile_kernels(config) -> None:
     _master_controller(config)
     _slave_controller(config)
     hand_warm_up(kraft_master().dof)
+    held_warm_up(slave_arm().dof)
+    held_warm_up(kraft_master().dof)
 
 
 def _master_controller(config) -> CompiledMasterController:

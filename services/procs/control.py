@@ -27,7 +27,7 @@ from services.procs.realtime import enter_realtime
 from services.procs.runtime import ServiceRuntime
 from services.procs.site_clock import RealtimeAge
 from services.procs.timing import RESEND_S, LoopStats
-from services.wire import pose_msg, sample_of, torque_msg
+from services.wire import pose_bytes, sample_of, torque_bytes
 from teleop_records.records import passivity_row
 from teleop_wire import JointState, JointStateFlags, PeerPose, SiteClock
 
@@ -218,10 +218,10 @@ def main(config, name: str) -> int:
             else:
                 out = node.step(tick, js.q, js.qd, js.wrench, sample)
             def make_torque(tick=tick, tau=out.tau, impedance=out.impedance):
-                return torque_msg(torque_pub, tick, tau, impedance=impedance)
+                return torque_bytes(torque_pub, tick, tau, impedance=impedance)
 
             def make_pose(sample=out.pose_out, used=used):
-                return pose_msg(pose_pub, sample, used)
+                return pose_bytes(pose_pub, sample, used)
 
             torque_pub.put(make_torque())
             if not lockstep and used is not None and used is not last_used:

@@ -33,8 +33,9 @@ from services.procs.runtime import ServiceRuntime
 from services.procs.site_clock import SiteClockSync, first_tick
 from services.procs.timing import RESEND_S, LoopStats, Pacer
 from services.telemetry import phase_code
-from services.wire import joint_state_msg
-from teleop_core.control.joint_impedance import JointImpedance
+from services.wire import joint_state_bytes
+from teleop_kernels.held import held_torque
+from teleop_kernels.held import warm_up as held_warm_up
 from teleop_wire import JointState, TorqueCommand, TorqueMode
 
 __all__ = ["main"]
@@ -51,6 +52,7 @@ class _Arm:
         motion = build.motion_of(cfg)
         period = self.node.arm.control_period_s
         self.n = cfg.run.max_ticks or motion.ticks(period)
+        held_warm_up(self.node.arm.dof)
 
     def row(self, rt: ServiceRuntime, tick: int, state, loop_ns) -> None:
         if self.master:
@@ -78,9 +80,8 @@ def _command(msg: TorqueCommand | None, arm: _Arm, state, latched: bool = False)
         return arm.safe(state)
     if not arm.master:
         arm.node.arm.release_brake()
-    if msg.mode == TorqueMode.IMPEDANCE:
-        held = JointImpedance.from_vector(msg.impedance, msg.dof)
-        return held.torque(msg.tau, state.q, state.qd)
+    if msg.mode == TorqueMode.IMPEDANCE:  # JointImpedance.torque, compiled
+        return held_torque(msg.tau, msg.impedance, state.q, state.qd)
     return msg.tau
 
 
@@ -173,10 +174,10 @@ def _run_lockstep(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, contro
         state = arm.node.read()
         clutch = arm.node.clutch
         latched = estop.tick(tick, state.qd)
-        joint_pub.put(joint_state_msg(joint_pub, state, clutch, estop=latched))
+        joint_pub.put(joint_state_bytes(joint_pub, state, clutch, estop=latched))
 
         def resend(state=state, clutch=clutch, latched=latched):
-            joint_pub.put(joint_state_msg(joint_pub, state, clutch, estop=latched))
+            joint_pub.put(joint_state_bytes(joint_pub, state, clutch, estop=latched))
 
         msg = _lockstep_command(rt, inbox, tick, controller, resend, estop)
         arm.node.apply(_command(msg, arm, state, latched))
@@ -205,7 +206,7 @@ def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock,
         pacer = Pacer(period_ns, clock.to_monotonic_ns(epoch), first)
         state = arm.node.read()
         latched = estop.tick(first, state.qd)
-        joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch, tick=first,
+        joint_pub.put(joint_state_bytes(joint_pub, state, arm.node.clutch, tick=first,
                                       estop=latched))
         while not rt.stop.is_set():
             tick = pacer.wait()
@@ -220,7 +221,7 @@ def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock,
             arm.node.apply(_command(msg, arm, state, latched))
             applied, state = state, arm.node.read()
             if tick + 1 < arm.n:  # the state after the last tick has no tick to answer in
-                joint_pub.put(joint_state_msg(joint_pub, state, arm.node.clutch, tick=tick + 1,
+                joint_pub.put(joint_state_bytes(joint_pub, state, arm.node.clutch, tick=tick + 1,
                                               estop=latched))
             clock.announce(tick)
             stats.end()

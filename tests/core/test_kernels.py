@@ -19,8 +19,10 @@ from scipy.spatial.transform import Rotation
 from services.config import load_config
 from services.nodes import build
 from teleop_core.control import MasterController, SlaveController
+from teleop_core.control.joint_impedance import JointImpedance
 from teleop_core.control.pose import PoseTwist
 from teleop_kernels.controllers import CompiledMasterController, CompiledSlaveController
+from teleop_kernels.held import held_torque
 
 TOL = 1e-12
 CFG = load_config(None, {})
@@ -65,6 +67,10 @@ vec3 = st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).map(np.array)
 vec6 = st.lists(st.floats(-3.0, 3.0), min_size=6, max_size=6).map(np.array)
 near_180 = st.floats(np.pi - 1e-3, np.pi - 1e-9)
 angles = st.one_of(st.floats(0.0, 1e-6), st.floats(0.0, 3.0), near_180)
+#: Against pybullet's float32 tool pose (~1e-7): closer to 180° than that, which way is
+#: short is not defined by the reference itself.
+angles_float32 = st.one_of(st.floats(0.0, 1e-6), st.floats(0.0, 3.0),
+                           st.floats(np.pi - 1e-3, np.pi - 1e-5))
 
 
 @settings(max_examples=150, deadline=None)
@@ -178,7 +184,7 @@ def test_one_compiled_specialization_serves_decoded_read_only_arrays():
 @settings(max_examples=60, deadline=None)
 @given(st.lists(unit, min_size=6, max_size=6), st.lists(st.floats(-2.0, 2.0), min_size=6,
                                                         max_size=6),
-       st.lists(st.floats(-8.0, 8.0), min_size=6, max_size=6), vec3, angles,
+       st.lists(st.floats(-8.0, 8.0), min_size=6, max_size=6), vec3, angles_float32,
        st.sampled_from([0.0, 0.5, 1.0]), st.booleans())
 def test_master_site_substep_matches_the_numpy_reference(fq, fqd, tau_cmd, axis, angle, grip,
                                                          push):
@@ -215,3 +221,30 @@ def _master_site():
     if not _SITE:
         _SITE.append(KraftMasterSim(CFG.master_site))
     return _SITE[0]
+
+
+small = st.floats(-2.0, 2.0, allow_subnormal=False)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(small, min_size=17 * 7, max_size=17 * 7), st.booleans())
+def test_held_torque_matches_joint_impedance(values, at_reference):
+    """The hardware's compiled held torque against JointImpedance.torque (numpy): within
+    round-off off the reference, τ_ff bit for bit at it, on read-only wire views too."""
+    n = 7
+    v = np.asarray(values)
+    tau, impedance, state = v[:n], v[n:15 * n], v[15 * n:]
+    q, qd = (impedance[:n], impedance[n:2 * n]) if at_reference else (state[:n], state[n:])
+    reference = JointImpedance.from_vector(impedance, n).torque(tau, q, qd)
+    for arrays in ((tau, impedance, q, qd), tuple(_read_only(a) for a in (tau, impedance, q, qd))):
+        held = held_torque(*arrays)
+        _close(held, reference, "held torque")
+        if at_reference:
+            assert np.array_equal(held, tau) and held is not arrays[0]
+    assert len(held_torque.signatures) == 1  # writable or not: the one compiled signature
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a = np.frombuffer(a.tobytes())  # as the decoder's views are
+    assert not a.flags.writeable
+    return a

@@ -7,7 +7,13 @@ import pydantic
 import pytest
 
 from sim_hw.environment import EnvironmentConfig
-from sim_hw.ft_sensor import FTSensorConfig
+from sim_hw.ft_sensor import (
+    NOISE_BLOCK,
+    FTSensor,
+    FTSensorConfig,
+    contact_wrench,
+    sensed_contacts,
+)
 from sim_hw.gravity import GravityModel
 from sim_hw.slave_site import SLAVE_HOME_Q, IiwaSlaveSim, SlaveSiteConfig
 
@@ -135,6 +141,22 @@ def test_ft_noise_deterministic_for_a_seed():
     assert _noise(7, cutoff=20.0)[:, :3].std() < 0.5 * a[:, :3].std()
 
 
+def test_ft_noise_is_the_seeds_stream_one_sample_at_a_time():
+    """Drawn in blocks, the noise is still the generator's stream of 6 per sample, across
+    a block's end and after a reset."""
+    cfg = FTSensorConfig(noise_std_n=0.5, noise_std_nm=0.02, seed=4)
+    sensor = FTSensor(cfg, 1e-3)
+    std = np.array([0.5] * 3 + [0.02] * 3)
+    raw = np.arange(6.0)
+    for _ in range(2):
+        rng, y = np.random.default_rng(4), None
+        for _ in range(NOISE_BLOCK + 10):
+            x = raw + std * rng.standard_normal(6)
+            y = x if y is None else y + 1.0 * (x - y)  # no low-pass: alpha = 1
+            np.testing.assert_array_equal(sensor.measure(raw), y)
+        sensor.reset()
+
+
 def test_same_torques_give_bit_identical_runs(gravity):
     def run(sim):
         sim.reset()
@@ -157,3 +179,33 @@ def test_environment_config_checks():
         EnvironmentConfig(table_x_range_m=(1.0, 0.5))
     with pytest.raises(pydantic.ValidationError):
         SlaveSiteConfig(gravity=False)
+
+
+def _contact(rng, a: int, b: int, link_a: int, link_b: int) -> tuple:
+    """A contact point in pybullet's layout: (flag, A, B, link A, link B, position on A,
+    position on B, normal on B, distance, normal force, lateral 1, dir 1, lateral 2, dir 2)."""
+    v = [tuple(rng.normal(size=3)) for _ in range(5)]
+    return (0, a, b, link_a, link_b, v[0], v[1], v[2], -1e-3, *rng.normal(size=2), v[3],
+            float(rng.normal()), v[4])
+
+
+def test_contact_wrench_is_numpys_sum_bit_for_bit():
+    """Against the sum written with numpy arrays and np.cross: only contacts on the sensed
+    link from another body count, with the force's sign of the side the arm is on."""
+    rng = np.random.default_rng(3)
+    body, other, link = 1, 2, 7
+    contacts = [_contact(rng, body, other, link, -1), _contact(rng, other, body, 0, link),
+                _contact(rng, body, other, 3, 0),  # another link of the arm
+                _contact(rng, body, body, link, 5),  # the arm on itself
+                _contact(rng, other, body, 2, link)]
+    point = rng.normal(size=3)
+    expected = np.zeros(6)
+    for pt, sign, pos in ((contacts[0], 1.0, 5), (contacts[1], -1.0, 6), (contacts[4], -1.0, 6)):
+        n, d1, d2 = (np.asarray(pt[i]) for i in (7, 11, 13))
+        f = sign * (pt[9] * n + pt[10] * d1 + pt[12] * d2)
+        expected[:3] += f
+        expected[3:] += np.cross(np.asarray(pt[pos]) - point, f)
+    sensed = sensed_contacts(contacts, body, frozenset({link}))
+    assert [s for s, _ in sensed] == [1.0, -1.0, -1.0]
+    np.testing.assert_array_equal(contact_wrench(sensed, point), expected)
+    assert not contact_wrench([], point).any()
