@@ -2,9 +2,11 @@
 
 :class:`CompiledMasterController` and :class:`CompiledSlaveController` are the numpy
 controllers of teleop_core with ``step`` replaced by the kernel wherever the kernel computes
-the same thing: Euler-parameter coupling, no passivity layer, no virtual walls, no force
-feedback (the defaults). Any other configuration runs the numpy ``step`` unchanged, so
-every feature keeps working; the kernel is a faster path, never a different law.
+the same thing: Euler-parameter coupling, with or without the passivity layer, no virtual
+walls, no force feedback. Any other configuration runs the numpy ``step`` unchanged, so
+every feature keeps working; the kernel is a faster path, never a different law. The
+passivity layer's state stays in its :class:`~teleop_core.control.passivity.PassivityLayer`
+(the kernel takes and gives it back every tick).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from teleop_core.control import MasterController, SlaveController
+from teleop_core.control.passivity import PassivityStep
 from teleop_core.control.pose import CouplingError, PoseTwist, coupling_error
 from teleop_core.control.side import ControlTick
 from teleop_kernels import tick as K
@@ -19,6 +22,7 @@ from teleop_kernels import tick as K
 __all__ = ["CompiledMasterController", "CompiledSlaveController"]
 
 _ZERO13 = np.zeros(13)
+_NO_PASSIVITY = (False, np.zeros(3), np.zeros(10), 0.0)
 
 
 def _peer_vector(peer: PoseTwist | None) -> tuple[np.ndarray, bool]:
@@ -53,10 +57,30 @@ class _Compiled:
                 np.array(mp.R_align, dtype=float))
 
     def _kernel_applies(self) -> bool:
-        return (self.passivity is None and self.zones is None
-                and self.orientation is coupling_error)
+        return self.zones is None and self.orientation is coupling_error
 
-    def _tick(self, out: np.ndarray, n: int, coupled: bool) -> ControlTick:
+    def _passivity_args(self, peer_energy_j: float) -> tuple:
+        """``(on, state, conf, peer E_in)`` as the kernel takes them (state and conf: fresh
+        writable arrays, from the layer)."""
+        layer = self.passivity
+        if layer is None:
+            return _NO_PASSIVITY
+        state = np.array([layer.energy_in_j, layer.energy_out_j, layer._peer_in_j])
+        conf = np.concatenate(([layer.power_scale, layer.period_s, layer.config.budget_cap_j,
+                                layer.config.max_damping_n_s_per_m], layer._weight))
+        return True, state, conf, float(peer_energy_j)
+
+    def _passivity_done(self, state: np.ndarray, report: np.ndarray) -> PassivityStep | None:
+        """The kernel's layer state back into the layer; its report of this tick."""
+        layer = self.passivity
+        if layer is None:
+            return None
+        layer.energy_in_j, layer.energy_out_j, layer._peer_in_j = (float(x) for x in state)
+        layer.last = PassivityStep(*(float(x) for x in report))
+        return layer.last
+
+    def _tick(self, out: np.ndarray, n: int, coupled: bool,
+              passivity: PassivityStep | None = None) -> ControlTick:
         tau, tau_law, own = out[:n], out[n:2 * n], out[2 * n:2 * n + 13]
         a = 2 * n + 13
         flags = out[a + 28:a + 32]
@@ -72,8 +96,8 @@ class _Compiled:
         if flags[K.TORQUE_ACTIVE]:
             active.append("torque")
         pose = PoseTwist(own[:3], own[3:7], own[7:10], own[10:13])
-        J_eps = out[2 * n + 45:].reshape(6, n) if coupled and self.sign < 0 else None
-        return ControlTick(tau, tau_law, pose, err, out[a + 22:a + 28], tuple(active), None,
+        J_eps = out[2 * n + 50:].reshape(6, n) if coupled and self.sign < 0 else None
+        return ControlTick(tau, tau_law, pose, err, out[a + 22:a + 28], tuple(active), passivity,
                            J_eps)
 
     def warm_up(self) -> None:
@@ -113,10 +137,13 @@ class CompiledMasterController(_Compiled, MasterController):
             return super().step(q, qd, peer, gain_scale, peer_energy_j, peer_wrench)
         q, qd = self._checked_q(q, qd)
         peer_v, has_peer = _peer_vector(peer)
+        passivity = self._passivity_args(peer_energy_j)
         out = K.master_tick(q, qd, peer_v, has_peer, float(gain_scale), self._fixed,
                             self._offsets, self._T_ft, *self._mapping_args(), self._kp,
-                            self._kv, *self._limits, *self._preload)
-        return self._tick(out, q.shape[0], has_peer and gain_scale != 0.0)
+                            self._kv, *self._limits, *self._preload, *passivity)
+        n = q.shape[0]
+        report = self._passivity_done(passivity[1], out[2 * n + 45:2 * n + 50])
+        return self._tick(out, n, has_peer and gain_scale != 0.0, report)
 
 
 class CompiledSlaveController(_Compiled, SlaveController):
@@ -139,9 +166,12 @@ class CompiledSlaveController(_Compiled, SlaveController):
         q, qd = self._checked_q(q, qd)
         peer_v, has_peer = _peer_vector(peer)
         extra = np.zeros(q.shape[0]) if tau_extra is None else tau_extra
+        passivity = self._passivity_args(peer_energy_j)
         out = K.slave_tick(q, qd, peer_v, has_peer, float(gain_scale), self._fixed,
                            self._offsets, self._T_ft, *self._mapping_args(), self._kp,
                            self._kv, *self._limits, *self._elbow,
                            np.array(tau_grav, dtype=float), np.array(extra, dtype=float),
-                           tau_extra is not None)
-        return self._tick(out, q.shape[0], has_peer and gain_scale != 0.0)
+                           tau_extra is not None, *passivity)
+        n = q.shape[0]
+        report = self._passivity_done(passivity[1], out[2 * n + 45:2 * n + 50])
+        return self._tick(out, n, has_peer and gain_scale != 0.0, report)

@@ -6,15 +6,17 @@ the torque limit last (a non-finite torque becomes a zero command).
 
 The numpy path (``MasterController.step`` / ``SlaveController.step``) is the readable
 reference; these kernels compute the same quantities for its default configuration (Euler
-parameters, no passivity layer, no virtual walls, no force feedback) and agree with it to
+parameters, with or without the passivity layer, no virtual walls, no force feedback) and
+agree with it to
 round-off (tests/core/test_kernels.py). Each part names the numpy function it mirrors (the order
 of the tick: docs/equations.md, *The tick*):
 
 - :func:`_own_state`: ``SideController.own_state``;
 - ``teleop_kernels.kinematics.coupling_error``: ``teleop_core.control.pose.coupling_error``;
 - :func:`_law`: ``teleop_core.control.laws.cartesian_wrench``, ``control.steps.scale_wrench``,
-  ``safety.limits.WrenchLimit.apply``, then ``control.laws.master_torque`` /
-  ``slave_torque`` (the force feedback and passivity steps are not compiled);
+  ``safety.limits.WrenchLimit.apply``, the passivity layer if on (:func:`_passivity`:
+  ``control.steps.passivity_step``), then ``control.laws.master_torque`` /
+  ``slave_torque`` (the force feedback step is not compiled);
 - the preload loop of :func:`master_tick`: ``friction.PreloadFunction.apply_unchecked``;
 - the τ_red loop of :func:`slave_tick`: ``control.laws.redundancy_torque`` with
   ``kinematics.chain.elbow_jacobian`` (``SlaveController.redundancy``);
@@ -33,11 +35,11 @@ from numba import njit
 
 from teleop_kernels.kinematics import JIT, coupling_error, fk_jacobian, map_state
 
-__all__ = ["OUT_FIELDS", "master_tick", "out_size", "slave_tick"]
+__all__ = ["OUT_FIELDS", "master_tick", "out_size", "passivity_idle", "slave_tick"]
 
 #: (name, length) of the output array, in order; ``n`` is the arm's dof.
 OUT_FIELDS = (("tau", "n"), ("tau_law", "n"), ("own", 13), ("e", 6), ("e_dot", 6), ("W", 9),
-              ("delta_eps4", 1), ("wrench", 6), ("flags", 4))
+              ("delta_eps4", 1), ("wrench", 6), ("flags", 4), ("passivity", 5))
 #: flags: has an error (a peer pose was given), wrench / velocity / torque limit active.
 HAS_ERROR, WRENCH_ACTIVE, VELOCITY_ACTIVE, TORQUE_ACTIVE = range(4)
 
@@ -49,14 +51,75 @@ def out_size(n: int) -> int:
 
 
 @njit(**JIT)
-def _law(J, e, e_dot, W, kp, kv, gain_scale, max_f, max_m, sign, wrench, tau):
+def _passivity_apply(force, nu, state, conf, report):
+    """``PassivityLayer.apply`` on ``force`` (6,), in place. ``state`` = ``[E_in, E_out,
+    E_in,peer]`` (J, updated), ``conf`` = ``[λ, Δt, budget cap, max damping, D (6)]``;
+    ``report`` gets the layer's ``PassivityStep`` (E_in, E_out, margin, β, dissipated)."""
+    lam, dt, cap, max_d = conf[0], conf[1], conf[2], conf[3]
+    floor = state[2] - cap
+    if state[1] < floor:
+        state[1] = floor
+    fv = 0.0
+    for r in range(6):
+        fv += force[r] * nu[r]
+    p = -lam * fv  # power into the channel at this port (scaled)
+    damping = dissipated = 0.0
+    excess = state[1] + max(-p, 0.0) * dt - state[2]
+    if excess > 0.0:
+        nu_d = 0.0
+        for r in range(6):
+            nu_d += nu[r] * (conf[4 + r] * nu[r])
+        if nu_d > 0.0:
+            damping = min(excess / (lam * nu_d * dt), max_d / lam)
+            for r in range(6):
+                force[r] = force[r] - damping * (conf[4 + r] * nu[r])
+            dissipated = lam * damping * nu_d * dt
+            p += lam * damping * nu_d
+    if p >= 0.0:
+        state[0] += p * dt
+    else:
+        state[1] -= p * dt
+    report[0], report[1], report[2] = state[0], state[1], state[2] - state[1]
+    report[3], report[4] = damping, dissipated
+
+
+@njit(**JIT)
+def _passivity(wrench, sign, own, W, state, conf, peer_energy, report):
+    """``teleop_core.control.steps.passivity_step``: the port's velocity ``ν = [v; W ω]``,
+    the peer's ``E_in`` taken first (a decrease re-bases: ``observe_peer``), then the
+    damper on the force on the arm ``σ w`` (``wrench`` updated in place)."""
+    if peer_energy < state[2]:
+        state[1] = peer_energy
+    state[2] = peer_energy
+    nu = np.empty(6)
+    for r in range(3):
+        nu[r] = own[7 + r]
+        nu[3 + r] = W[r, 0] * own[10] + W[r, 1] * own[11] + W[r, 2] * own[12]
+    force = np.empty(6)
+    for r in range(6):
+        force[r] = sign * wrench[r]
+    _passivity_apply(force, nu, state, conf, report)
+    for r in range(6):
+        wrench[r] = sign * force[r]
+
+
+@njit(**JIT)
+def passivity_idle(state, conf, report):
+    """``PassivityLayer.idle``: a tick without coupling (no power at the port)."""
+    zero = np.zeros(6)
+    _passivity_apply(zero, zero, state, conf, report)
+
+
+@njit(**JIT)
+def _law(J, e, e_dot, W, kp, kv, gain_scale, max_f, max_m, sign, wrench, tau, own,
+         passivity, pstate, pconf, peer_energy, preport):
     """``τ = ±J_εᵀ (K_p e + K_v ė)`` of eq. (36a/b), ``J_εᵀ w = J_fᵀ [w_v; Wᵀ w_o]``, with the
-    wrench limit (force and δε̂ parts scaled to their norms) on ``gain_scale · w``.
-    Returns whether the wrench limit was active.
+    wrench limit (force and δε̂ parts scaled to their norms) on ``gain_scale · w`` and then,
+    if ``passivity``, the passivity layer. Returns whether the wrench limit was active.
 
     Mirrors, in order: ``teleop_core.control.laws.cartesian_wrench`` (``w = K_p e + K_v ė``),
     ``teleop_core.control.steps.scale_wrench`` (``gain_scale · w``),
-    ``teleop_core.safety.limits.WrenchLimit.apply``, then
+    ``teleop_core.safety.limits.WrenchLimit.apply``, ``control.steps.passivity_step``, then
     ``teleop_core.control.laws.master_torque`` (``sign = +1``) or ``slave_torque``
     (``sign = −1``; the caller adds ``τ_other``)."""
     for r in range(6):
@@ -72,6 +135,8 @@ def _law(J, e, e_dot, W, kp, kv, gain_scale, max_f, max_m, sign, wrench, tau):
         if m > max_m:
             for r in range(3, 6):
                 wrench[r] *= max_m / m
+    if passivity:
+        _passivity(wrench, sign, own, W, pstate, pconf, peer_energy, preport)
     g = np.empty(6)
     for r in range(3):
         g[r] = wrench[r]
@@ -135,7 +200,7 @@ def _views(out, n):
     a = 2 * n
     return (out[:n], out[n:a], out[a:a + 13], out[a + 13:a + 19], out[a + 19:a + 25],
             out[a + 25:a + 34].reshape((3, 3)), out[a + 34:a + 35], out[a + 35:a + 41],
-            out[a + 41:a + 45])
+            out[a + 41:a + 45], out[a + 45:a + 50])
 
 
 @njit(**JIT)
@@ -158,26 +223,32 @@ def _own_state(q, qd, fixed, offsets, T_flange_tool, scale, R_map, unrotated, p_
 @njit(**JIT)
 def master_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool,
                 scale, R_map, unrotated, p_offset, R_align, kp, kv, max_f, max_m,
-                v_max, damping, actuated, limit, preload, preload_inv_t, preload_p):
+                v_max, damping, actuated, limit, preload, preload_inv_t, preload_p,
+                passivity, pstate, pconf, peer_energy):
     """:meth:`teleop_core.control.MasterController.step` (eq. 36a, then the preload
     function of Fig. 4: ``τ + p · clip(τ / t, −1, 1)``, i.e.
     ``teleop_core.friction.PreloadFunction.apply_unchecked``, then the limits). ``peer`` is
-    the slave's pose ``[x, ε, v, ω]`` (13,) in the common frame."""
+    the slave's pose ``[x, ε, v, ω]`` (13,) in the common frame; ``passivity``: the layer
+    is on, its state ``pstate`` (updated) and ``pconf`` as :func:`_passivity_apply` takes
+    them, ``peer_energy`` the slave's ``E_in``."""
     n = q.shape[0]
-    out = np.zeros(8 * n + 45)
-    tau, tau_law, own, e, e_dot, W, d4, wrench, flags = _views(out, n)
+    out = np.zeros(8 * n + 50)
+    tau, tau_law, own, e, e_dot, W, d4, wrench, flags, preport = _views(out, n)
     _frames, J = _own_state(q, qd, fixed, offsets, T_flange_tool, scale, R_map, unrotated,
                            p_offset, R_align, own)
     if has_peer:
         d4[0] = coupling_error(own, peer, e, e_dot, W)
         flags[HAS_ERROR] = 1.0
     if has_peer and gain_scale != 0.0:
-        if _law(J, e, e_dot, W, kp, kv, gain_scale, max_f, max_m, 1.0, wrench, tau_law):
+        if _law(J, e, e_dot, W, kp, kv, gain_scale, max_f, max_m, 1.0, wrench, tau_law, own,
+                passivity, pstate, pconf, peer_energy, preport):
             flags[WRENCH_ACTIVE] = 1.0
         if preload:
             for i in range(n):
                 tau_law[i] = tau_law[i] + preload_p[i] * min(max(tau_law[i] * preload_inv_t[i],
                                                                  -1.0), 1.0)
+    elif passivity:
+        passivity_idle(pstate, pconf, preport)
     _finish(tau_law, qd, v_max, damping, actuated, limit, tau, flags)
     return out
 
@@ -186,7 +257,7 @@ def master_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool
 def slave_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool,
                scale, R_map, unrotated, p_offset, R_align, kp, kv, max_f, max_m,
                v_max, damping, actuated, limit, elbow, elbow_target, k_elb, k_damp,
-               tau_grav, tau_extra, has_extra):
+               tau_grav, tau_extra, has_extra, passivity, pstate, pconf, peer_energy):
     """:meth:`teleop_core.control.SlaveController.step`: ``τ_grav + τ_red + τ_extra +
     gain_scale · τ_coupling`` (eqs. 36b, 28), then the limits. ``peer`` is the mapped
     master pose (13,); ``elbow`` the elbow joint's index (−1: none, τ_red is the damping
@@ -195,8 +266,8 @@ def slave_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool,
     ``teleop_core.kinematics.chain.elbow_jacobian``); the coupling mirrors
     ``teleop_core.control.laws.slave_torque(J, W, w, τ_other)``."""
     n = q.shape[0]
-    out = np.zeros(8 * n + 45)
-    tau, tau_law, own, e, e_dot, W, d4, wrench, flags = _views(out, n)
+    out = np.zeros(8 * n + 50)
+    tau, tau_law, own, e, e_dot, W, d4, wrench, flags, preport = _views(out, n)
     frames, J = _own_state(q, qd, fixed, offsets, T_flange_tool, scale, R_map, unrotated,
                            p_offset, R_align, own)
     for i in range(n):  # τ_red = J_elbᵀ K_elb (x_elb,des − x_elb) − k_damp q̇ (eq. 28)
@@ -225,14 +296,17 @@ def slave_tick(q, qd, peer, has_peer, gain_scale, fixed, offsets, T_flange_tool,
         flags[HAS_ERROR] = 1.0
     if has_peer and gain_scale != 0.0:
         tau_c = np.empty(n)
-        if _law(J, e, e_dot, W, kp, kv, gain_scale, max_f, max_m, -1.0, wrench, tau_c):
+        if _law(J, e, e_dot, W, kp, kv, gain_scale, max_f, max_m, -1.0, wrench, tau_c, own,
+                passivity, pstate, pconf, peer_energy, preport):
             flags[WRENCH_ACTIVE] = 1.0
         for i in range(n):
             tau_law[i] = tau_law[i] + tau_c[i]
-        J_eps = out[2 * n + 45:].reshape((6, n))  # diag(I, W) J, as the numpy slave's
+        J_eps = out[2 * n + 50:].reshape((6, n))  # diag(I, W) J, as the numpy slave's
         for r in range(3):
             for i in range(n):
                 J_eps[r, i] = J[r, i]
                 J_eps[r + 3, i] = W[r, 0] * J[3, i] + W[r, 1] * J[4, i] + W[r, 2] * J[5, i]
+    elif passivity:
+        passivity_idle(pstate, pconf, preport)
     _finish(tau_law, qd, v_max, damping, actuated, limit, tau, flags)
     return out

@@ -139,14 +139,66 @@ def test_a_non_finite_state_gives_a_zero_command_on_both_paths():
     _same(compiled, reference)
 
 
+PASSIVE = load_config(None, {"control.passivity.enabled": True,
+                             "control.passivity.budget_cap_j": 0.002})
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.lists(unit, min_size=7, max_size=7), vec6, vec3, vec6,
+                          st.sampled_from([0.0, 0.5, 1.0, 1.0]), st.booleans(),
+                          st.floats(0.0, 0.05)), min_size=1, max_size=12))
+def test_passivity_layer_in_the_kernel_matches_the_numpy_layer(ticks):
+    """A sequence of ticks on both sides with the passivity layer on: the compiled tick
+    against the numpy step of a twin controller, every tick (torque, wrench, the layer's
+    energies and report), with idle ticks (no peer, zero gain), peer energies that rise and
+    fall (a restart re-bases), and damping when the budget runs out (a small cap)."""
+    master, master_ref = (build.build_master_control(PASSIVE).controller for _ in range(2))
+    slave_node = build.build_slave_control(PASSIVE)
+    slave, slave_ref = slave_node.controller, build.build_slave_control(PASSIVE).controller
+    for fq, fqd, offset, twist, gain, has_peer, peer_e in ticks:
+        for ctl, ref, numpy_step in ((master, master_ref, MasterController.step),
+                                     (slave, slave_ref, SlaveController.step)):
+            n = ctl.model.dof
+            q, qd = _q(ctl.model, fq), 3.0 * np.asarray((list(fqd) * 2)[:n])
+            own = ref.own_state(q, qd)[1]  # (a step would move the layer's state)
+            peer = _peer(own, 0.3 * offset, 0.05 * offset, 2.0 * twist) if has_peer else None
+            if n == 7:
+                args = (q, qd, peer, slave_node.dynamics.torque(q), gain, None, peer_e)
+            else:
+                args = (q, qd, peer, gain, peer_e)
+            reference, compiled = numpy_step(ref, *args), ctl.step(*args)
+            _same(compiled, reference)
+            for field in ("energy_in_j", "energy_out_j", "margin_j", "damping", "dissipated_j"):
+                _close(getattr(compiled.passivity, field), getattr(reference.passivity, field),
+                       field)
+            assert compiled.passivity == ctl.passivity.last
+
+
+def test_the_passivity_layer_damps_in_the_kernel_too():
+    """Pushing energy out of a side without any from the peer: the kernel's layer damps
+    (β > 0) and its torque differs from the undamped law's, as the numpy layer's does."""
+    ctl = build.build_slave_control(PASSIVE).controller
+    ref = build.build_slave_control(PASSIVE).controller
+    q = _q(ctl.model, [0.5] * 7)
+    grav = SLAVE_NODE.dynamics.torque(q)
+    own = SlaveController.step(ref, q, np.zeros(7), None, grav).own
+    peer = _peer(own, np.zeros(3), np.array([0.02, 0.0, 0.0]), np.zeros(6))
+    qd = np.full(7, 0.4)
+    for _ in range(3):  # the peer put no energy in (E_in,peer = 0)
+        reference, compiled = SlaveController.step(ref, q, qd, peer, grav), ctl.step(
+            q, qd, peer, grav)
+        _same(compiled, reference)
+    assert compiled.passivity.damping > 0.0 and reference.passivity.damping > 0.0
+
+
 def test_other_configurations_run_the_numpy_step(monkeypatch):
-    """Passivity, virtual walls, force feedback or Z-Y-Z coupling: the kernel does not
-    apply, the numpy step runs (and so every feature keeps its own tests)."""
+    """Virtual walls, force feedback or Z-Y-Z coupling: the kernel does not apply, the
+    numpy step runs (and so every feature keeps its own tests)."""
     calls = []
     original = MasterController.step
     monkeypatch.setattr(MasterController, "step",
                         lambda self, *a, **k: calls.append(1) or original(self, *a, **k))
-    cfg = load_config(None, {"control.passivity.enabled": True})
+    cfg = load_config(None, {"control.orientation": "euler_zyz"})
     ctl = build.build_master_control(cfg).controller
     assert isinstance(ctl, CompiledMasterController)
     calls.clear()
