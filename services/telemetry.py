@@ -171,7 +171,8 @@ class TelemetryWriter:
     """Buffers one service's rows and publishes a batch every ``batch_ticks`` ticks.
 
     Rows go into arrays allocated once (a row costs one slice assignment per field), so a
-    flush is only the encoding and one put; the services of a cell flush at staggered
+    flush is only the encoding and one put; a batch's rows are consecutive ticks (a gap
+    starts a new batch); the services of a cell flush at staggered
     ticks (``phase``, a fraction of a batch), so that their batches never meet in one
     tick of the machine (on the 2-core reference they did, and every 100th tick of every
     loop was late).
@@ -193,6 +194,11 @@ class TelemetryWriter:
         self._events: list[dict] = []
 
     def add(self, tick: int, **values) -> None:
+        """One row, of ``tick``. A batch holds consecutive ticks (row i is tick
+        ``start_tick + i``), so a tick that does not follow the last row (a realtime loop
+        skipped some) first sends the rows so far."""
+        if self._n and tick != self._start + self._n:
+            self.flush()
         if self._n == 0:
             self._start = tick
             if self._buffers is None:

@@ -19,7 +19,7 @@ import pytest
 
 from services.config import ConfigError, load_config
 from services.procs.realtime import hold_cpu_dma_latency, loop_priority, site_cpus
-from services.telemetry import TelemetryWriter, decode_batch
+from services.telemetry import RecordAssembler, TelemetryWriter, decode_batch
 
 
 def _run(**overrides):
@@ -97,6 +97,27 @@ def test_telemetry_batches_are_staggered_and_carry_every_row_once():
     assert batches[0].arrays["gain_s"].dtype == np.float64
     assert batches[0].arrays["tau_s"].dtype == np.float64
     assert np.array_equal(batches[1].arrays["loop_ns"][0], [5, 10])
+
+
+def test_rows_land_on_their_own_ticks_when_a_loop_skips_some():
+    """A realtime controller skips ticks it could not answer: each row must still be
+    assembled at its own tick (a batch's rows are consecutive ticks, so a gap starts a new
+    batch), and the skipped ticks stay empty."""
+    sent = []
+    writer = TelemetryWriter("slave", sent.append, batch_ticks=10)
+    ticks = [0, 1, 2, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 20, 23, 24]
+    for tick in ticks:
+        _add(writer, tick)
+    writer.flush()
+    batches = [decode_batch(b) for b in sent]
+    assert all(b.n <= 10 for b in batches)
+    assembler = RecordAssembler(30, 6, 7)
+    for b in batches:
+        assembler.add(b)
+    filled = assembler.filled["slave"]
+    assert list(np.nonzero(filled)[0]) == ticks
+    tau = assembler.records.arrays["tau_s"][:, 0]
+    assert np.array_equal(tau[ticks], np.asarray(ticks, dtype=float))
 
 
 def test_services_flush_at_different_ticks():
