@@ -1,8 +1,10 @@
 """Benchmark of the message codec: median µs of encode and decode per message type.
 
 Target (docs/protocol.md): encode + decode of a PeerPose and of a 7-dof JointState take
-<= 20 µs median together (so each message alone is well under 20 µs). ``teleop bench
---only codec``, or :func:`run`, which returns the figures as a dict.
+<= 20 µs median together (so each message alone is well under 20 µs), encoded as the loops
+do it: packed straight from the values (:mod:`teleop_wire.packers`); ``encode`` of a model
+is reported beside it. ``teleop bench --only codec``, or :func:`run`, which returns the
+figures as a dict.
 
 Each sample times a batch of calls with ``time.perf_counter_ns`` and divides by the batch
 size (a single call is too short to time alone); the median is over samples.
@@ -29,6 +31,7 @@ from teleop_wire import (
     decode,
     encode,
 )
+from teleop_wire.packers import JointStatePacker, PeerPosePacker
 
 __all__ = ["HOT_PAIR", "TARGET_US", "bench", "median_us", "run", "sample_messages"]
 
@@ -111,19 +114,44 @@ def run(quick: bool = False) -> dict:
             "bytes": len(data),
             "construct_us": build,
         }
-    total = sum(results[name]["total_us"] for name in HOT_PAIR)
+    for name, pack in _packed(sample_messages()).items():
+        row = results[name]
+        row["pack_us"] = median_us(pack, samples, batch)
+        row["packed_total_us"] = row["pack_us"] + row["decode_us"]
+    total = sum(results[name]["packed_total_us"] for name in HOT_PAIR)
     results["hot_pair"] = {
         "total_us": total,
+        "model_total_us": sum(results[name]["total_us"] for name in HOT_PAIR),
         "ratio_to_target": total / TARGET_US,
         "target_us": TARGET_US,
     }
     return results
 
 
+def _packed(messages: dict) -> dict[str, Callable[[], bytes]]:
+    """The loops' encoders of the hot pair, checked to give ``encode``'s bytes."""
+    js, pp = messages["JointState7"], messages["PeerPose"]
+    jsp, ppp = JointStatePacker(js.sender_id, js.dof), PeerPosePacker(pp.sender_id)
+    out = {
+        "JointState7": lambda: jsp.pack(js.seq, js.tick, js.stamp_ns, js.q, js.qd, js.wrench,
+                                        int(js.flags)),
+        "PeerPose": lambda: ppp.pack(pp.seq, pp.tick, pp.stamp_ns, pp.position_m, pp.eps,
+                                     pp.linear_velocity_m_per_s, pp.angular_velocity_rad_per_s,
+                                     pp.wrench, pp.energy_in_j, pp.echo_seq, pp.echo_stamp_ns,
+                                     int(pp.state), int(pp.command)),
+    }
+    for name, pack in out.items():
+        if pack() != encode(messages[name]):
+            raise RuntimeError(f"the packer of {name} does not give encode's bytes")
+    return out
+
+
 def bench(quick: bool, context: dict) -> dict[str, dict]:
     """``{"codec": entry}`` for :func:`services.bench.run_all`."""
     res = run(quick)
-    figures: dict[str, float] = {"hot_pair_encode_decode_us": res["hot_pair"]["total_us"]}
+    figures: dict[str, float] = {
+        "hot_pair_pack_decode_us": res["hot_pair"]["total_us"],
+        "hot_pair_model_encode_decode_us": res["hot_pair"]["model_total_us"]}
     for name, row in res.items():
         if name != "hot_pair":
             figures[f"{name}_encode_decode_us"] = row["total_us"]
@@ -131,9 +159,12 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
         row["total_us"] for name, row in res.items() if name != "hot_pair"
     )
     figures["PeerPose_construct_validated_us"] = res["PeerPose"]["construct_us"]
+    for name in HOT_PAIR:
+        figures[f"{name}_pack_us"] = res[name]["pack_us"]
     return {"codec": entry(
-        figures, "hot_pair_encode_decode_us", TARGET_US, "µs",
+        figures, "hot_pair_pack_decode_us", TARGET_US, "µs",
         "teleop bench --only codec",
-        note="median of batches; PeerPose + JointState7 encode+decode together",
+        note="median of batches; PeerPose + JointState7 packed (as the loops send them) + "
+             "decoded, together; model encode + decode beside it",
     )}
 
