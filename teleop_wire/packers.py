@@ -125,7 +125,7 @@ class PeerPosePacker(_Packer):
         return self._finish(seq, tick, stamp_ns)
 
 
-def _checked(values, length: int) -> np.ndarray:
+def _checked(values: object, length: int) -> np.ndarray:
     """``values`` as a float array of ``length``; ``ValueError`` otherwise (as ``encode``)."""
     if type(values) is not np.ndarray or values.shape != (length,):
         arr = np.asarray(values, dtype=float)
