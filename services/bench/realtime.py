@@ -101,7 +101,8 @@ def cpu_figures(cpu: dict, finals: dict | None = None, rate_hz: float = 1000.0
     """The cell's cores: each service's CPU over its own loop (all its threads, first tick
     to end, ``loop_cpu_s / loop_wall_s`` of its final statistics), summed, and µs of CPU
     per tick; with the ``/proc`` sample of the steady-state window (main thread and Zenoh's
-    threads apart) where it was taken. NaN when a service did not report."""
+    threads apart) where it was taken, and the loop thread's CPU per stage of a tick (median
+    µs, ``<service>.stage.<stage>_p50_us``). NaN when a service did not report."""
     flat: dict[str, float | None] = {}
     total = 0.0
     for name in SERVICES:
@@ -112,6 +113,10 @@ def cpu_figures(cpu: dict, finals: dict | None = None, rate_hz: float = 1000.0
         flat[f"{name}.cores"] = round(cores, 3)
         flat[f"{name}.cpu_us_per_tick"] = round(1e6 * cores / rate_hz, 1)
     flat = {"realtime_cell_cpu_cores": round(total, 3), **flat}
+    for name in SERVICES:  # the loop thread's CPU per stage of its tick (LoopStats.stages)
+        stages = ((finals or {}).get(name, {}).get("loop") or {}).get("stage_cpu_us") or {}
+        for stage, us in (stages.get("p50") or {}).items():
+            flat[f"{name}.stage.{stage}_p50_us"] = us
     # Pinned by site (run.cpu_affinity = "by_site"), each site's loops share one CPU, whose
     # FIFO time the kernel caps at sched_rt_runtime_us per sched_rt_period_us.
     for site in ("master", "slave"):

@@ -26,14 +26,22 @@ from services.procs import required_services
 from services.procs.realtime import enter_realtime
 from services.procs.runtime import ServiceRuntime
 from services.procs.site_clock import RealtimeAge
-from services.procs.timing import RESEND_S, LoopStats
+from services.procs.timing import RESEND_S, LoopStats, StageCpu
 from services.wire import pose_bytes, sample_of, torque_bytes
 from teleop_records.records import passivity_row
 from teleop_wire import JointState, JointStateFlags, PeerPose, SiteClock
 
-__all__ = ["main"]
+__all__ = ["STAGES", "main"]
 
 log = logging.getLogger(__name__)
+
+#: The stages of a controller's tick whose thread CPU the loop's summary gives
+#: (services.procs.timing.StageCpu): the wait for its joint state (the wake-up, the
+#: joint state's receive; in lockstep also the wait itself), the peer pose's receive, the
+#: node (safety machine, law, limits), the torque's encode + put, the pose's encode + put,
+#: the telemetry row.
+STAGES = ("wait", "peer", "node", "torque", "pose", "report")
+WAIT, PEER, NODE, TORQUE, POSE, REPORT = range(len(STAGES))
 
 
 class _PeerBuffer:
@@ -174,7 +182,9 @@ def main(config, name: str) -> int:
         age_of = RealtimeAge(clock, period_ns)
     torque_pub = rt.publisher(rt.side, "hw/torque_cmd")
     pose_pub = rt.publisher(rt.side, "pose")
-    stats = LoopStats(None if lockstep else period_ns)
+    stages = StageCpu(STAGES)
+    mark = stages.mark
+    stats = LoopStats(None if lockstep else period_ns, stages)
     hold = None if lockstep else enter_realtime(config.run, name, config.transport.site_link)
     rt.wait_for(required_services(config), config.run.startup_timeout_s)
     for pub in (torque_pub, pose_pub):
@@ -191,6 +201,7 @@ def main(config, name: str) -> int:
             js = _wait_joint_state(rt, joint_inbox, tick, hw_name, lockstep, resender)
             if js is None:
                 break
+            mark(WAIT)
             stats.begin()
             tick = js.tick
             peers.now_tick = tick
@@ -208,6 +219,7 @@ def main(config, name: str) -> int:
                 if not lockstep:
                     echo_tick = tick - age_of(tick, used.tick, rx_ns)
                 sample = sample_of(used, tick=echo_tick)
+            mark(PEER)
             if js.flags & JointStateFlags.ESTOP:  # the hardware's stop is latched
                 node.safety.request_estop()
             else:
@@ -217,6 +229,8 @@ def main(config, name: str) -> int:
                                 bool(js.flags & JointStateFlags.CLUTCH))
             else:
                 out = node.step(tick, js.q, js.qd, js.wrench, sample)
+            mark(NODE)
+
             def make_torque(tick=tick, tau=out.tau, impedance=out.impedance):
                 return torque_bytes(torque_pub, tick, tau, impedance=impedance)
 
@@ -224,6 +238,7 @@ def main(config, name: str) -> int:
                 return pose_bytes(pose_pub, sample, used)
 
             torque_pub.put(make_torque())
+            mark(TORQUE)
             if not lockstep and used is not None and used is not last_used:
                 stats.latency(used.stamp_ns)  # once per pose: a held one is no new hop
             last_used = used
@@ -232,8 +247,10 @@ def main(config, name: str) -> int:
                 last_pose, sent_at = make_pose, schedule.newest_sent(tick)
             resender.sent((torque_pub, make_torque), *last_pose_pair(last_pose))
             stats.end()
+            mark(POSE)
             # The age reported is the one the watchdog judged (site_clock.RealtimeAge).
             _report(rt, master, tick, out, echo_tick, stats.last())
+            mark(REPORT)
             tick += 1
     finally:
         if hold is not None:

@@ -31,16 +31,24 @@ from services.procs.estop import HardwareEStop
 from services.procs.realtime import enter_realtime
 from services.procs.runtime import ServiceRuntime
 from services.procs.site_clock import SiteClockSync, first_tick
-from services.procs.timing import RESEND_S, LoopStats, Pacer
+from services.procs.timing import RESEND_S, LoopStats, Pacer, StageCpu
 from services.telemetry import phase_code
 from services.wire import joint_state_bytes
 from teleop_kernels.held import held_torque
 from teleop_kernels.held import warm_up as held_warm_up
 from teleop_wire import JointState, TorqueCommand, TorqueMode
 
-__all__ = ["main"]
+__all__ = ["STAGES", "main"]
 
 log = logging.getLogger(__name__)
+
+#: The stages of a realtime hardware tick whose thread CPU the loop's summary gives
+#: (services.procs.timing.StageCpu): the sleep to the deadline (its wake-up), the command's
+#: receive, the e-stop's poll and report, the torque to apply (held or direct), the physics
+#: step with it, the read of the new state, its encode + put (and the site clock's), the
+#: telemetry row.
+STAGES = ("sleep", "receive", "estop", "command", "physics", "read", "publish", "report")
+SLEEP, RECEIVE, ESTOP, COMMAND, PHYSICS, READ, PUBLISH, REPORT = range(len(STAGES))
 
 
 class _Arm:
@@ -197,6 +205,8 @@ def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock,
     """
     period_ns = clock.period_ns
     watchdog = rt.config.run.hw_watchdog_ticks
+    assert stats.stages is not None, "a realtime hardware loop marks its stages"
+    mark = stats.stages.mark
     last_cmd_tick, latest = -(10**9), None
     # First: its gc.collect() takes a while.
     hold = enter_realtime(rt.config.run, rt.name, rt.config.transport.site_link)
@@ -212,20 +222,29 @@ def _run_realtime(rt: ServiceRuntime, arm: _Arm, joint_pub, inbox, stats, clock,
             tick = pacer.wait()
             if tick >= arm.n:
                 break
+            mark(SLEEP)
             stats.begin()
             item = inbox.take()
             if item is not None:
                 last_cmd_tick, latest = tick, item[1]
             msg = latest if tick - last_cmd_tick <= watchdog else None
+            mark(RECEIVE)
             latched = estop.tick(tick, state.qd)
-            arm.node.apply(_command(msg, arm, state, latched))
+            mark(ESTOP)
+            command = _command(msg, arm, state, latched)
+            mark(COMMAND)
+            arm.node.apply(command)
+            mark(PHYSICS)
             applied, state = state, arm.node.read()
+            mark(READ)
             if tick + 1 < arm.n:  # the state after the last tick has no tick to answer in
                 joint_pub.put(joint_state_bytes(joint_pub, state, arm.node.clutch, tick=tick + 1,
                                               estop=latched))
             clock.announce(tick)
             stats.end()
+            mark(PUBLISH)
             arm.row(rt, tick, applied, stats.last())
+            mark(REPORT)
     finally:
         hold.close()
     return {"epoch_unix_ns": epoch, "first_tick": first, "skipped_ticks": pacer.skipped,
@@ -242,7 +261,7 @@ def main(config, name: str) -> int:
     joint_pub = rt.publisher(rt.side, "hw/joint_state")
     inbox = rt.inbox(rt.side, "hw/torque_cmd", TorqueCommand, fifo=lockstep, sender=controller)
     period_ns = round(1e9 / config.run.rate_hz)
-    stats = LoopStats(None if lockstep else period_ns)
+    stats = LoopStats(None if lockstep else period_ns, None if lockstep else StageCpu(STAGES))
     clock = None if lockstep else SiteClockSync(rt, period_ns)
     other = _OtherSite(rt, "slave" if rt.side == "master" else "master") if lockstep else None
     estop = HardwareEStop(rt, config.impairments, other.speed_at if lockstep else None)

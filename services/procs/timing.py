@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-__all__ = ["RESEND_S", "LoopStats", "Pacer"]
+__all__ = ["RESEND_S", "LoopStats", "Pacer", "StageCpu"]
 
 #: Lockstep: while waiting, a loop re-sends its last message this often (a fresh seq), so
 #: that a message lost on the way (congestion control DROP, a late subscriber at start-up)
@@ -60,14 +60,53 @@ class Pacer:
         return tick
 
 
+#: Ticks at the start of a loop left out of the stage figures (caches, first compiles).
+STAGE_WARMUP_TICKS = 100
+
+
+class StageCpu:
+    """The loop thread's CPU per stage of a tick (``time.thread_time_ns``): where a running
+    loop's microseconds go, measured inside the cell rather than in process.
+
+    ``mark(i)`` closes stage ``i`` (``names[i]``), which began at the previous mark; a loop
+    marks every stage once per tick, in order, the last one at the end of its tick, so the
+    first stage also holds the time the thread spent between ticks (its wake-up and any
+    wait). Preemption is not counted (thread CPU only); the summary gives each stage's
+    median and mean µs per tick after :data:`STAGE_WARMUP_TICKS`.
+    """
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        self.names = names
+        self._ns: list[list[int]] = [[] for _ in names]
+        self._last: int | None = None
+
+    def mark(self, index: int) -> None:
+        now = time.thread_time_ns()
+        if self._last is not None:
+            self._ns[index].append(now - self._last)
+        self._last = now
+
+    def summary(self) -> dict[str, dict[str, float]]:
+        out: dict[str, dict[str, float]] = {"p50": {}, "mean": {}}
+        for name, ns in zip(self.names, self._ns, strict=True):
+            x = np.asarray(ns[STAGE_WARMUP_TICKS:], dtype=float) / 1e3
+            if x.size:
+                out["p50"][name] = round(float(np.median(x)), 1)
+                out["mean"][name] = round(float(x.mean()), 1)
+        return out
+
+
 class LoopStats:
     """Period (start to start) and compute time of every tick; summary in µs, with the
-    process's CPU (all its threads) and wall time from the first tick to the summary."""
+    process's CPU (all its threads) and wall time from the first tick to the summary, and
+    the loop thread's CPU per stage when the loop marks its stages (``stages``)."""
 
-    def __init__(self, deadline_ns: int | None = None) -> None:
+    def __init__(self, deadline_ns: int | None = None, stages: StageCpu | None = None) -> None:
         self.deadline_ns = deadline_ns
         self.periods: list[int] = []
         self.computes: list[int] = []
+        #: Per-stage thread CPU, marked by the loop (None: it does not mark its stages).
+        self.stages = stages
         #: Controllers: peer pose stamped → this tick's torque put, ns (see :meth:`latency`).
         self.latencies: list[int] = []
         self._last_start: int | None = None
@@ -121,6 +160,7 @@ class LoopStats:
             "deadline_misses": misses,
             **loop,
             **_latency_summary(self.latencies),
+            **({} if self.stages is None else {"stage_cpu_us": self.stages.summary()}),
         }
 
 

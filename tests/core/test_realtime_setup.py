@@ -5,7 +5,7 @@ The OS requests are checked for what this process can observe: the CPU set a ser
 latency request written to the device file (a temporary file stands in for
 /dev/cpu_dma_latency; refusal is a warning, not a failure) and config errors that name
 the field. The telemetry writer: staggered first batch, whole batches after it, every row
-exactly once, integers kept and everything else float64.
+exactly once, integers kept and everything else float64. A loop's CPU per stage of its tick.
 """
 
 from __future__ import annotations
@@ -13,12 +13,14 @@ from __future__ import annotations
 import logging
 import os
 import struct
+import time
 
 import numpy as np
 import pytest
 
 from services.config import ConfigError, load_config
 from services.procs.realtime import hold_cpu_dma_latency, loop_priority, site_cpus
+from services.procs.timing import STAGE_WARMUP_TICKS, LoopStats, StageCpu
 from services.telemetry import RecordAssembler, TelemetryWriter, decode_batch
 
 
@@ -185,3 +187,34 @@ def test_telemetry_batches_carry_the_common_header_numbered_per_service():
     bad[5] = 1  # a reserved header byte
     with pytest.raises(ValueError, match="common header"):
         decode_batch(bytes(bad) + zlib.crc32(bytes(bad)).to_bytes(4, "little"))
+
+
+def _spin_cpu(ns: int) -> None:
+    end = time.thread_time_ns() + ns
+    while time.thread_time_ns() < end:
+        pass
+
+
+def test_stage_cpu_charges_each_stage_its_own_thread_cpu():
+    stages = StageCpu(("idle", "busy"))
+    stats = LoopStats(1_000_000, stages)
+    for _ in range(STAGE_WARMUP_TICKS + 20):
+        stats.begin()
+        stages.mark(0)
+        _spin_cpu(300_000)  # 300 µs of CPU in "busy"
+        stages.mark(1)
+        time.sleep(0.0002)  # sleeping costs "idle" (the next tick's first stage) no CPU
+        stats.end()
+    summary = stats.summary()["stage_cpu_us"]
+    assert set(summary) == {"p50", "mean"} and set(summary["p50"]) == {"idle", "busy"}
+    assert 300.0 <= summary["p50"]["busy"] < 3000.0
+    assert summary["p50"]["idle"] < 100.0
+    # The first mark opens the first stage; the warm-up ticks are left out.
+    assert len(stages._ns[0]) == STAGE_WARMUP_TICKS + 19
+
+
+def test_a_loop_without_stages_reports_none():
+    stats = LoopStats(1_000_000)
+    stats.begin()
+    stats.end()
+    assert "stage_cpu_us" not in stats.summary()

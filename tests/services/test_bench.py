@@ -110,12 +110,16 @@ def test_percentiles_and_loop_figures():
 def test_cell_cpu_figures_sum_the_services_and_convert_to_us_per_tick():
     finals = {name: {"loop": {"loop_wall_s": 2.0, "loop_cpu_s": 0.5 * (i + 1)}}
               for i, name in enumerate(("master-hw", "master", "slave", "slave-hw"))}
+    finals["slave"]["loop"]["stage_cpu_us"] = {"p50": {"wait": 90.5, "node": 110.0},
+                                               "mean": {"wait": 95.0, "node": 120.0}}
     sample = {"wall_s": 2.0, "cores": {"master": {"total": 0.25, "main": 0.2, "app-*": 0.05}}}
     flat = cpu_figures(sample, finals, rate_hz=1000.0)
     assert flat["realtime_cell_cpu_cores"] == pytest.approx(0.25 + 0.5 + 0.75 + 1.0)
     assert flat["master.cpu_us_per_tick"] == pytest.approx(500.0)
     assert flat["master.sampled_main_cores"] == pytest.approx(0.2)
     assert flat["master_site_cores"] == pytest.approx(0.5 + 0.25)
+    assert flat["slave.stage.wait_p50_us"] == 90.5 and flat["slave.stage.node_p50_us"] == 110.0
+    assert not any(k.startswith("master.stage.") for k in flat)
     assert flat["rt_budget_per_cpu"] is None or 0.0 < flat["rt_budget_per_cpu"] <= 1.0
     # A service that did not report makes the figure NaN (never a made-up zero).
     del finals["slave"]["loop"]

@@ -77,6 +77,8 @@ def test_both_realtime_hardware_loops_run_on_one_epoch():
     every tick from 0 and see every row arrive."""
     from services.config import load_config
     from services.orchestrator import run_cell
+    from services.procs.control import STAGES as CONTROL_STAGES
+    from services.procs.hw import STAGES as HW_STAGES
 
     config = load_config(overrides={
         "transport.prefix": unique_prefix(), "run.clock": "realtime",
@@ -91,7 +93,12 @@ def test_both_realtime_hardware_loops_run_on_one_epoch():
         # While agreeing, each announces at 50 Hz (it ping-ponged at the link's RTT rate).
         assert loop["clock_startup_hz"] <= 1.5 / ANNOUNCE_S
         assert loop["ticks"] + loop["skipped_ticks"] == 300
+        # Its thread's CPU per stage of a tick (services/procs/hw.py STAGES), all measured.
+        assert set(loop["stage_cpu_us"]["p50"]) == set(HW_STAGES)
+        assert loop["stage_cpu_us"]["p50"]["physics"] > 0.0
     assert run.rows["master-hw"] == loops["master-hw"]["ticks"]
+    for side in ("master", "slave"):
+        assert set(run.finals[side]["loop"]["stage_cpu_us"]["p50"]) == set(CONTROL_STAGES)
 
 
 class _OneClock:
