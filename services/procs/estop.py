@@ -114,7 +114,7 @@ class HardwareEStop:
         self._script = sorted(
             (tick, press) for e in timeline if isinstance(e, EStopEntry)
             for tick, press in _ticks(e, rate))
-        self._speed = 0.0
+        self._qd = None  # this tick's joint velocities; their largest |q̇| only when asked for
         self._tick = 0
         self._reported = -REPORT_EVERY_TICKS
         self._reported_at = time.monotonic()
@@ -125,9 +125,15 @@ class HardwareEStop:
     def latched(self) -> bool:
         return self.latch.latched
 
+    @property
+    def _speed(self) -> float:
+        """This tick's largest |q̇| (rad/s): needed by a clear and a report, not every tick."""
+        qd = self._qd
+        return float(np.max(np.abs(qd))) if qd is not None and len(qd) else 0.0
+
     def tick(self, tick: int, qd) -> bool:
         """This tick's inputs (``qd``: the arm's velocities now); True while latched."""
-        self._tick, self._speed = tick, float(np.max(np.abs(qd))) if len(qd) else 0.0
+        self._tick, self._qd = tick, qd
         while self._script and self._script[0][0] <= tick:
             _, press = self._script.pop(0)
             if press:
