@@ -7,10 +7,17 @@ from rich.table import Table
 
 from teleop_records.summary import THRESHOLDS, UNITS, format_value
 
-__all__ = ["print_summary"]
+__all__ = ["cpu_per_tick_us", "print_summary"]
 
 
 _fmt = format_value
+
+
+def cpu_per_tick_us(loop: dict) -> float | None:
+    """A loop's CPU (all its threads, Zenoh's too) per tick it ran, µs: ``loop_cpu_s`` (first
+    tick to end, start-up left out) over ``ticks``; None where the loop did not report it."""
+    cpu_s, ticks = loop.get("loop_cpu_s"), loop.get("ticks")
+    return None if cpu_s is None or not ticks else 1e6 * cpu_s / ticks
 
 
 def print_summary(summary: dict, console: Console | None = None) -> None:
@@ -28,12 +35,13 @@ def print_summary(summary: dict, console: Console | None = None) -> None:
         table.add_row(name, _fmt(value), _fmt(bound), UNITS.get(name, ""), ok)
     console.print(table)
     loops = Table(title="loops")
-    for col in ("loop", "ticks", "period p50 µs", "period p99 µs", "compute p50 µs", "misses"):
+    for col in ("loop", "ticks", "period p50 µs", "period p99 µs", "compute p50 µs", "misses",
+                "CPU µs/tick"):
         loops.add_column(col, justify="right")
     for name, st in summary["loops"].items():
         loops.add_row(
             name, _fmt(st["ticks"]), _fmt(st["period_p50_us"]), _fmt(st["period_p99_us"]),
-            _fmt(st["compute_p50_us"]), _fmt(st["deadline_misses"]),
+            _fmt(st["compute_p50_us"]), _fmt(st["deadline_misses"]), _fmt(cpu_per_tick_us(st)),
         )
     console.print(loops)
     rejected = {

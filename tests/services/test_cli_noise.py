@@ -50,8 +50,11 @@ def test_the_summary_gives_every_metric_its_unit_and_labels_the_transitions():
     from teleop_records.summary import UNITS
 
     metrics = dict.fromkeys(UNITS, 1.0)
+    loop = {"ticks": 2000, "period_p50_us": 1000.0, "period_p99_us": 1400.0,
+            "compute_p50_us": 250.0, "deadline_misses": 3, "loop_cpu_s": 0.75}
     summary = {"motion": "demo", "clock": "sim", "ticks": 3, "metrics": metrics,
-               "loops": {}, "rejected": {},
+               "loops": {"slave": loop, "master": {**loop, "loop_cpu_s": None}},
+               "rejected": {},
                "states": [{"tick": 21, "side": "master", "change": "ALIGNING->ENGAGED"}]}
     console = Console(record=True, width=200)
     print_summary(summary, console)
@@ -59,6 +62,11 @@ def test_the_summary_gives_every_metric_its_unit_and_labels_the_transitions():
     for name, unit in UNITS.items():
         line = next(row for row in out.splitlines() if name in row)
         assert unit in line, (name, line)
+    assert "CPU µs/tick" in out
+    # The slave's CPU per tick: 0.75 s over 2000 ticks; the master reported none.
+    cells = {row.split("│")[1].strip(): row.split("│")[-2].strip()
+             for row in out.splitlines() if row.count("│") == 8}
+    assert cells["slave"] == "375" and cells["master"] == "—"
     assert "safety transitions (tick: side FROM → TO): 21: master ALIGNING → ENGAGED" in out
 
 
