@@ -19,11 +19,22 @@ from services.scenario.cli import scenario_app
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
 
+#: Library scenarios run here with their recording and report, as a user's ``teleop scenario
+#: run`` does (a channel fault and a process fault); the others with ``--no-record``, which
+#: changes nothing the assertions read (the loops never wait for the recorder) and saves
+#: ~7 s a scenario (16.3 against 9.5 s for ``jitter``, 2026-12-22).
+RECORDED = ("corruption", "master_kill_contact")
+
+
 @pytest.mark.parametrize("name", library_names())
 def test_library_scenario_passes(name, tmp_path):
     out = tmp_path / f"{name}.json"
-    result = CliRunner().invoke(scenario_app, ["run", name, "--json", str(out)])
+    record = ["--out", str(tmp_path / "run")] if name in RECORDED else ["--no-record"]
+    result = CliRunner().invoke(scenario_app, ["run", name, "--json", str(out), *record])
     assert result.exit_code == 0, result.output
+    if name in RECORDED:
+        assert (tmp_path / "run" / "recording.rrd").stat().st_size > 0
+        assert (tmp_path / "run" / "report.html").exists()
     data = json.loads(out.read_text())
     assert data["scenario"] == name and data["passed"] is True
     assert set(data) >= {"scenario", "passed", "assertions", "summary"}
