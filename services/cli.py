@@ -222,9 +222,10 @@ def _networked(cfg, summary_json: Path | None, echo_logs: bool) -> None:
                     typer.echo(f"[{name}] {line}", err=True)
         typer.echo("FAILED: " + "; ".join(problems), err=True)
         from services.diagnose import explain
+        from services.procs.realtime import rt_budget
 
         for line in explain(run.finals, run.rows, run.records.n, cfg.run.clock,
-                            len(run.records.transitions)):
+                            len(run.records.transitions), rt_budget()):
             typer.echo(f"  {line}", err=True)
         raise typer.Exit(1)
 

@@ -11,13 +11,16 @@ __all__ = ["explain"]
 
 #: Services whose periods matter (their loops run at the cell's rate).
 _LOOPS = ("master-hw", "master", "slave", "slave-hw")
+#: The loops of each site (one CPU each with ``run.cpu_affinity = "by_site"``).
+_SITES = {"master": ("master-hw", "master"), "slave": ("slave-hw", "slave")}
 #: Where to look, by what went wrong.
 _LOOK = {
     "missing": "a service ended early or its telemetry was lost: its log is printed above "
                "(--logs streams it live)",
     "late": "the machine could not give the loops their periods: other load, or the "
             "realtime settings (docs/performance.md, 'Realtime settings': run.realtime_priority, "
-            "run.cpu_affinity); `teleop status` shows each loop live, `teleop bench --only "
+            "run.cpu_affinity; 'RT throttling': a site's loops near the kernel's realtime "
+            "budget); `teleop status` shows each loop live, `teleop bench --only "
             "realtime_cell_cpu_cores` what the cell needs",
     "cascade": "the safety machines tripped over and over: late peer poses (the misses "
                "above) or a link fault; docs/architecture.md, 'Safety state machine'",
@@ -25,8 +28,10 @@ _LOOK = {
 
 
 def explain(finals: dict[str, dict], rows: dict[str, int], n_ticks: int, clock: str,
-            transitions: int = 0) -> list[str]:
-    """Lines naming the loops that fell behind, worst first, and where to look."""
+            transitions: int = 0, rt_budget_share: float | None = None) -> list[str]:
+    """Lines naming the loops that fell behind, worst first, what each site's loops used of
+    their CPU (against ``rt_budget_share``, the kernel's realtime budget, where known), and
+    where to look."""
     lines, causes = [], []
     for name in _LOOPS:
         got = rows.get(name, 0)
@@ -61,9 +66,32 @@ def explain(finals: dict[str, dict], rows: dict[str, int], n_ticks: int, clock: 
             text += f", {skipped} ticks skipped"
         lines.append(text)
         causes.append("late")
+    if behind:
+        lines.extend(_site_load(finals, rt_budget_share))
     if transitions > 8:
         lines.append(f"{transitions} safety transitions")
         causes.append("cascade")
     for cause in dict.fromkeys(causes):
         lines.append(f"where to look: {_LOOK[cause]}")
+    return lines
+
+
+def _site_load(finals: dict[str, dict], budget: float | None) -> list[str]:
+    """Each site's two loops' CPU (all their threads, first tick to end) in cores: with
+    ``run.cpu_affinity = "by_site"`` the share of the one CPU they run on."""
+    lines = []
+    for site, names in _SITES.items():
+        cores = 0.0
+        for name in names:
+            loop = (finals.get(name) or {}).get("loop") or {}
+            wall, cpu = loop.get("loop_wall_s"), loop.get("loop_cpu_s")
+            if not wall or cpu is None:
+                break
+            cores += cpu / wall
+        else:
+            text = f"{site} site: its loops used {cores:.2f} of a CPU"
+            if budget is not None and budget < 1.0:
+                text += (f" (the kernel stops FIFO loops beyond {budget:.2f} of a CPU a "
+                         f"period: RT throttling)")
+            lines.append(text)
     return lines

@@ -22,6 +22,7 @@ import uuid
 from services.bench.result import entry
 from services.config import load_config
 from services.names import SERVICES
+from services.procs.realtime import rt_budget
 
 __all__ = [
     "CELL_CPU_TARGET_CORES",
@@ -129,20 +130,6 @@ def cpu_figures(cpu: dict, finals: dict | None = None, rate_hz: float = 1000.0
     if sample:
         flat["sample_wall_s"] = round(cpu.get("wall_s", 0.0), 3)
     return flat
-
-
-def rt_budget() -> float | None:
-    """The share of each CPU the kernel lets FIFO tasks use (``sched_rt_runtime_us`` over
-    ``sched_rt_period_us``; 0.95 by default, None where unreadable, 1.0 when unlimited).
-    Beyond it every FIFO task of the CPU stops for the rest of the period."""
-    try:
-        with open("/proc/sys/kernel/sched_rt_runtime_us") as f:
-            runtime = int(f.read())
-        with open("/proc/sys/kernel/sched_rt_period_us") as f:
-            period = int(f.read())
-    except (OSError, ValueError):
-        return None
-    return 1.0 if runtime < 0 else round(runtime / period, 3)
 
 
 def loop_figures(finals: dict, rate_hz: float = 1000.0) -> dict[str, dict]:

@@ -27,12 +27,32 @@ import struct
 
 from services.names import SIDE_OF
 
-__all__ = ["RealtimeHold", "enter_realtime", "loop_priority", "set_affinity", "site_cpus",
-           "step_aside", "try_realtime_priority"]
+__all__ = ["RealtimeHold", "enter_realtime", "loop_priority", "rt_budget", "set_affinity",
+           "site_cpus", "step_aside", "try_realtime_priority"]
 
 log = logging.getLogger(__name__)
 
 DMA_LATENCY_PATH = "/dev/cpu_dma_latency"
+#: Where the kernel's realtime budget is read: the root cpu cgroup's (v1; it governs where
+#: the kernel schedules realtime groups), else the system-wide setting.
+RT_BUDGET_FILES = (("/sys/fs/cgroup/cpu/cpu.rt_runtime_us", "/sys/fs/cgroup/cpu/cpu.rt_period_us"),
+                   ("/proc/sys/kernel/sched_rt_runtime_us", "/proc/sys/kernel/sched_rt_period_us"))
+
+
+def rt_budget(files=RT_BUDGET_FILES) -> float | None:
+    """The share of each CPU the kernel lets FIFO tasks use per period (runtime over period;
+    0.95 by default, 1.0 when unlimited, None where unreadable). Beyond it every FIFO task
+    of the CPU stops for the rest of the period (docs/performance.md, "RT throttling")."""
+    for runtime_path, period_path in files:
+        try:
+            with open(runtime_path) as f:
+                runtime = int(f.read())
+            with open(period_path) as f:
+                period = int(f.read())
+        except (OSError, ValueError):
+            continue
+        return 1.0 if runtime < 0 else round(runtime / period, 3)
+    return None
 
 
 def try_realtime_priority(priority: int | None) -> bool:

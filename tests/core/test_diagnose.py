@@ -47,3 +47,34 @@ def test_lockstep_names_a_loop_that_stopped_short():
     finals = _finals(slave_hw={"ticks": 4000, "deadline_misses": None})
     rows = {"master-hw": N, "master": N, "slave": N, "slave-hw": 4000}
     assert explain(finals, rows, N, "sim")[0] == "slave-hw: ran 4000 of 11500 ticks"
+
+
+def test_a_late_run_says_what_each_site_used_of_its_cpu_against_the_realtime_budget():
+    timing = {"loop_wall_s": 10.0}
+    finals = _finals(master={"deadline_misses": 460, **timing, "loop_cpu_s": 4.5},
+                     master_hw={**timing, "loop_cpu_s": 3.5},
+                     slave={**timing, "loop_cpu_s": 4.0}, slave_hw={**timing, "loop_cpu_s": 3.0})
+    rows = dict.fromkeys(("master-hw", "master", "slave", "slave-hw"), N)
+    lines = explain(finals, rows, N, "realtime", rt_budget_share=0.95)
+    assert "master site: its loops used 0.80 of a CPU (the kernel stops FIFO loops beyond " \
+           "0.95 of a CPU a period: RT throttling)" in lines
+    assert any(line.startswith("slave site: its loops used 0.70 of a CPU") for line in lines)
+    # Unlimited or unknown budget: the load alone; a site that did not report: no line.
+    del finals["slave"]["loop"]["loop_cpu_s"]
+    lines = explain(finals, rows, N, "realtime", rt_budget_share=1.0)
+    assert "master site: its loops used 0.80 of a CPU" in lines
+    assert not any(line.startswith("slave site") for line in lines)
+    # Nothing late: no site lines.
+    assert explain(_finals(), rows, N, "realtime", rt_budget_share=0.95) == []
+
+
+def test_the_realtime_budget_is_read_from_the_first_readable_pair(tmp_path):
+    from services.procs.realtime import rt_budget
+
+    (tmp_path / "r").write_text("950000\n")
+    (tmp_path / "p").write_text("1000000\n")
+    (tmp_path / "off").write_text("-1\n")
+    missing = (str(tmp_path / "none"), str(tmp_path / "p"))
+    assert rt_budget((missing, (str(tmp_path / "r"), str(tmp_path / "p")))) == 0.95
+    assert rt_budget(((str(tmp_path / "off"), str(tmp_path / "p")),)) == 1.0
+    assert rt_budget((missing,)) is None
