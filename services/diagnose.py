@@ -7,12 +7,13 @@ rows that arrived per service, the motion's tick count and the safety transition
 
 from __future__ import annotations
 
+from services.names import SERVICES, SIDE_OF
+from services.procs.timing import loop_cores
+
 __all__ = ["explain"]
 
 #: Services whose periods matter (their loops run at the cell's rate).
-_LOOPS = ("master-hw", "master", "slave", "slave-hw")
-#: The loops of each site (one CPU each with ``run.cpu_affinity = "by_site"``).
-_SITES = {"master": ("master-hw", "master"), "slave": ("slave-hw", "slave")}
+_LOOPS = SERVICES
 #: Where to look, by what went wrong.
 _LOOK = {
     "missing": "a service ended early or its telemetry was lost: its log is printed above "
@@ -80,16 +81,11 @@ def _site_load(finals: dict[str, dict], budget: float | None) -> list[str]:
     """Each site's two loops' CPU (all their threads, first tick to end) in cores: with
     ``run.cpu_affinity = "by_site"`` the share of the one CPU they run on."""
     lines = []
-    for site, names in _SITES.items():
-        cores = 0.0
-        for name in names:
-            loop = (finals.get(name) or {}).get("loop") or {}
-            wall, cpu = loop.get("loop_wall_s"), loop.get("loop_cpu_s")
-            if not wall or cpu is None:
-                break
-            cores += cpu / wall
-        else:
-            text = f"{site} site: its loops used {cores:.2f} of a CPU"
+    for site in ("master", "slave"):
+        used = [loop_cores((finals.get(name) or {}).get("loop") or {})
+                for name in _LOOPS if SIDE_OF[name] == site]
+        if None not in used:
+            text = f"{site} site: its loops used {sum(used):.2f} of a CPU"
             if budget is not None and budget < 1.0:
                 text += (f" (the kernel stops FIFO loops beyond {budget:.2f} of a CPU a "
                          f"period: RT throttling)")

@@ -61,14 +61,10 @@ class StreamPublisher:
         return self.seq, int(tick), time.monotonic_ns()
 
     def header(self, tick: int) -> dict:
-        self.seq += 1
-        return {
-            "schema_version": SCHEMA_VERSION,
-            "sender_id": self.sender_id,
-            "seq": self.seq,
-            "tick": int(tick),
-            "stamp_ns": time.monotonic_ns(),
-        }
+        """The header fields of the next message (a model's; :meth:`next_header` packs)."""
+        seq, tick, stamp_ns = self.next_header(tick)
+        return {"schema_version": SCHEMA_VERSION, "sender_id": self.sender_id, "seq": seq,
+                "tick": tick, "stamp_ns": stamp_ns}
 
     def put(self, msg: MessageBase | bytes) -> None:
         """Send a message: a model (encoded here) or the bytes of a packer."""

@@ -47,6 +47,9 @@ class _Compiled:
                         np.array(self._torque_limit.limit_nm, dtype=float))
         self._kp = np.array(self.kp, dtype=float)
         self._kv = np.array(self.kv, dtype=float)
+        n = m.dof
+        self._out_passivity = K.field_slice("passivity", n)
+        self._out_J_eps = K.field_slice("J_eps", n)
 
     def _mapping_args(self) -> tuple:
         """The mapping as the kernel takes it: writable C float64 copies (a read-only or
@@ -80,7 +83,8 @@ class _Compiled:
         return layer.last
 
     def _tick(self, out: np.ndarray, n: int, coupled: bool,
-              passivity: PassivityStep | None = None) -> ControlTick:
+              passivity_state: np.ndarray) -> ControlTick:
+        passivity = self._passivity_done(passivity_state, out[self._out_passivity])
         tau, tau_law, own = out[:n], out[n:2 * n], out[2 * n:2 * n + 13]
         a = 2 * n + 13
         flags = out[a + 28:a + 32]
@@ -96,7 +100,7 @@ class _Compiled:
         if flags[K.TORQUE_ACTIVE]:
             active.append("torque")
         pose = PoseTwist(own[:3], own[3:7], own[7:10], own[10:13])
-        J_eps = out[2 * n + 50:].reshape(6, n) if coupled and self.sign < 0 else None
+        J_eps = out[self._out_J_eps].reshape(6, n) if coupled and self.sign < 0 else None
         return ControlTick(tau, tau_law, pose, err, out[a + 22:a + 28], tuple(active), passivity,
                            J_eps)
 
@@ -141,9 +145,7 @@ class CompiledMasterController(_Compiled, MasterController):
         out = K.master_tick(q, qd, peer_v, has_peer, float(gain_scale), self._fixed,
                             self._offsets, self._T_ft, *self._mapping_args(), self._kp,
                             self._kv, *self._limits, *self._preload, *passivity)
-        n = q.shape[0]
-        report = self._passivity_done(passivity[1], out[2 * n + 45:2 * n + 50])
-        return self._tick(out, n, has_peer and gain_scale != 0.0, report)
+        return self._tick(out, q.shape[0], has_peer and gain_scale != 0.0, passivity[1])
 
 
 class CompiledSlaveController(_Compiled, SlaveController):
@@ -172,6 +174,4 @@ class CompiledSlaveController(_Compiled, SlaveController):
                            self._kv, *self._limits, *self._elbow,
                            np.array(tau_grav, dtype=float), np.array(extra, dtype=float),
                            tau_extra is not None, *passivity)
-        n = q.shape[0]
-        report = self._passivity_done(passivity[1], out[2 * n + 45:2 * n + 50])
-        return self._tick(out, n, has_peer and gain_scale != 0.0, report)
+        return self._tick(out, q.shape[0], has_peer and gain_scale != 0.0, passivity[1])

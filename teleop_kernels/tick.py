@@ -35,13 +35,28 @@ from numba import njit
 
 from teleop_kernels.kinematics import JIT, coupling_error, fk_jacobian, map_state
 
-__all__ = ["OUT_FIELDS", "master_tick", "out_size", "passivity_idle", "slave_tick"]
+__all__ = ["OUT_FIELDS", "field_slice", "master_tick", "out_size", "passivity_idle",
+           "slave_tick"]
 
 #: (name, length) of the output array, in order; ``n`` is the arm's dof.
 OUT_FIELDS = (("tau", "n"), ("tau_law", "n"), ("own", 13), ("e", 6), ("e_dot", 6), ("W", 9),
               ("delta_eps4", 1), ("wrench", 6), ("flags", 4), ("passivity", 5))
 #: flags: has an error (a peer pose was given), wrench / velocity / torque limit active.
 HAS_ERROR, WRENCH_ACTIVE, VELOCITY_ACTIVE, TORQUE_ACTIVE = range(4)
+
+
+def field_slice(name: str, n: int) -> slice:
+    """Where field ``name`` of :data:`OUT_FIELDS` is in the output of an ``n``-joint arm
+    (``"J_eps"``: the J_ε block after them)."""
+    start = 0
+    for field, size in OUT_FIELDS:
+        length = n if size == "n" else size
+        if field == name:
+            return slice(start, start + length)
+        start += length
+    if name == "J_eps":
+        return slice(start, start + 6 * n)
+    raise KeyError(name)
 
 
 def out_size(n: int) -> int:

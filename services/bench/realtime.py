@@ -23,6 +23,7 @@ from services.bench.result import entry
 from services.config import load_config
 from services.names import SERVICES
 from services.procs.realtime import rt_budget
+from services.procs.timing import loop_cores
 
 __all__ = [
     "CELL_CPU_TARGET_CORES",
@@ -105,19 +106,18 @@ def cpu_figures(cpu: dict, finals: dict | None = None, rate_hz: float = 1000.0
     threads apart) where it was taken, and the loop thread's CPU per stage of a tick (median
     µs, ``<service>.stage.<stage>_p50_us``). NaN when a service did not report."""
     flat: dict[str, float | None] = {}
+    stages: dict[str, float | None] = {}
     total = 0.0
     for name in SERVICES:
         loop = (finals or {}).get(name, {}).get("loop") or {}
-        wall, used = loop.get("loop_wall_s"), loop.get("loop_cpu_s")
-        cores = used / wall if wall and used is not None else float("nan")
+        cores = loop_cores(loop)
+        cores = float("nan") if cores is None else cores
         total += cores
         flat[f"{name}.cores"] = round(cores, 3)
         flat[f"{name}.cpu_us_per_tick"] = round(1e6 * cores / rate_hz, 1)
-    flat = {"realtime_cell_cpu_cores": round(total, 3), **flat}
-    for name in SERVICES:  # the loop thread's CPU per stage of its tick (LoopStats.stages)
-        stages = ((finals or {}).get(name, {}).get("loop") or {}).get("stage_cpu_us") or {}
-        for stage, us in (stages.get("p50") or {}).items():
-            flat[f"{name}.stage.{stage}_p50_us"] = us
+        for stage, us in ((loop.get("stage_cpu_us") or {}).get("p50") or {}).items():
+            stages[f"{name}.stage.{stage}_p50_us"] = us  # LoopStats.stages
+    flat = {"realtime_cell_cpu_cores": round(total, 3), **flat, **stages}
     # Pinned by site (run.cpu_affinity = "by_site"), each site's loops share one CPU, whose
     # FIFO time the kernel caps at sched_rt_runtime_us per sched_rt_period_us.
     for site in ("master", "slave"):

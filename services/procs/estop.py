@@ -204,10 +204,10 @@ class HardwareEStop:
             self._peer_report = (time.monotonic(), item[1])
 
     def _send(self) -> None:
-        pub, latch = self._report, self.latch
+        pub, latch, speed = self._report, self.latch, self._speed
         msg = EStopState(**pub.header(max(self._tick, 0)), latched=latch.latched,
-                         latch=latch.latch, at_rest=latch.at_rest(self._speed),
-                         speed_rad_per_s=min(self._speed, 1000.0), refused=latch.refused)
+                         latch=latch.latch, at_rest=latch.at_rest(speed),
+                         speed_rad_per_s=min(speed, 1000.0), refused=latch.refused)
         pub.put(msg)
         self._reported, self._reported_at = self._tick, time.monotonic()
 

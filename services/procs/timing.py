@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-__all__ = ["RESEND_S", "LoopStats", "Pacer", "StageCpu"]
+__all__ = ["RESEND_S", "LoopStats", "Pacer", "StageCpu", "loop_cores"]
 
 #: Lockstep: while waiting, a loop re-sends its last message this often (a fresh seq), so
 #: that a message lost on the way (congestion control DROP, a late subscriber at start-up)
@@ -162,6 +162,13 @@ class LoopStats:
             **_latency_summary(self.latencies),
             **({} if self.stages is None else {"stage_cpu_us": self.stages.summary()}),
         }
+
+
+def loop_cores(loop: dict) -> float | None:
+    """A loop's CPU (all its process's threads) per second of wall time, first tick to end
+    (``loop_cpu_s / loop_wall_s`` of :meth:`LoopStats.summary`); None where not reported."""
+    wall, used = loop.get("loop_wall_s"), loop.get("loop_cpu_s")
+    return used / wall if wall and used is not None else None
 
 
 def _latency_summary(latencies: list[int]) -> dict:
