@@ -58,7 +58,8 @@ __all__ = [
     "TYPE_ESTOP", "TYPE_ESTOP_STATE", "TYPE_JOINT_STATE", "TYPE_LOOP_STATS", "TYPE_PEER_POSE",
     "TYPE_SITE_CLOCK", "TYPE_STATUS", "TYPE_TELEMETRY", "TYPE_TORQUE_COMMAND",
     "decode_joint_state", "decode_peer_pose", "decode_torque_command", "encode_joint_state",
-    "encode_peer_pose", "encode_torque_command", "pack_header", "read_header",
+    "encode_peer_pose", "encode_torque_command", "joint_state_model", "pack_header",
+    "peer_pose_model", "read_header", "torque_command_model",
 ]
 
 #: Bytes 0..1 of every message: ASCII "TL".
@@ -219,14 +220,20 @@ def decode_joint_state(buf: bytes, header: dict, limits: SanityLimits) -> JointS
     dof, flags = _body_prefix(buf, JOINT_BODY, "JointState")
     check_dof("q", dof)
     block = _floats(buf, JOINT_FLOATS_OFFSET, 2 * dof + 6)
-    flag_value = _JS_FLAGS.get(flags)
-    if flag_value is None:
+    if flags not in _JS_FLAGS:
         raise MessageValueError("out_of_range", f"flags: undefined bits in {flags:#x}")
     check_block(block, limits.joint_state_bounds(dof), joint_state_segments(dof))
+    return joint_state_model(buf, header)
+
+
+def joint_state_model(buf: bytes, header: dict) -> JointState:
+    """The model of JointState bytes that passed every check (``header``: read_header's)."""
+    dof = buf[64]
+    block = np.frombuffer(buf, dtype=F8, count=2 * dof + 6, offset=JOINT_FLOATS_OFFSET)
     header["q"] = block[:dof]
     header["qd"] = block[dof : 2 * dof]
     header["wrench"] = block[2 * dof :]
-    header["flags"] = flag_value
+    header["flags"] = _JS_FLAGS[buf[65]]
     return construct(JointState, header)
 
 
@@ -249,13 +256,21 @@ def decode_torque_command(buf: bytes, header: dict, limits: SanityLimits) -> Tor
     held = mode == TorqueMode.IMPEDANCE
     count = dof * (1 + IMPEDANCE_FLOATS_PER_JOINT) if held else dof
     block = _floats(buf, JOINT_FLOATS_OFFSET, count)
-    mode_value = _MODES.get(mode)
-    if mode_value is None:
+    if mode not in _MODES:
         raise MessageValueError("out_of_range", f"mode: undefined value {mode}")
     check_block(block, limits.torque_command_bounds(dof, held),
                 torque_command_segments(dof, held))
+    return torque_command_model(buf, header)
+
+
+def torque_command_model(buf: bytes, header: dict) -> TorqueCommand:
+    """The model of TorqueCommand bytes that passed every check."""
+    dof, mode = buf[64], buf[65]
+    held = mode == TorqueMode.IMPEDANCE
+    count = dof * (1 + IMPEDANCE_FLOATS_PER_JOINT) if held else dof
+    block = np.frombuffer(buf, dtype=F8, count=count, offset=JOINT_FLOATS_OFFSET)
     header["tau"] = block[:dof]
-    header["mode"] = mode_value
+    header["mode"] = _MODES[mode]
     header["impedance"] = block[dof:] if held else None
     return construct(TorqueCommand, header)
 
@@ -283,27 +298,31 @@ def decode_peer_pose(buf: bytes, header: dict, limits: SanityLimits) -> PeerPose
     echo_seq, echo_stamp_ns, state, command, reserved = PEER_BODY.unpack_from(buf, 64)
     if reserved != _RESERVED6:
         raise DecodeError("undecodable", "PeerPose: reserved body bytes are not zero")
-    state_value = _STATES.get(state)
-    if state_value is None:
+    if state not in _STATES:
         raise MessageValueError("out_of_range", f"state: undefined value {state}")
-    command_value = _COMMANDS.get(command)
-    if command_value is None:
+    if command not in _COMMANDS:
         raise MessageValueError("out_of_range", f"command: undefined bits in {command:#x}")
     block = np.frombuffer(buf, dtype=F8, count=PEER_FLOATS, offset=PEER_FLOATS_OFFSET)
     check_block(block, limits.peer_pose_bounds(), PEER_POSE_SEGMENTS)
     eps = block[3:7]
     check_unit_quaternion("eps", eps, limits.unit_quaternion_tolerance)
     check_echo(echo_seq, echo_stamp_ns)
-    energy = float(block[19])
-    check_energy(energy)
+    check_energy(float(block[19]))
+    return peer_pose_model(buf, header)
+
+
+def peer_pose_model(buf: bytes, header: dict) -> PeerPose:
+    """The model of PeerPose bytes that passed every check."""
+    echo_seq, echo_stamp_ns, state, command, _ = PEER_BODY.unpack_from(buf, 64)
+    block = np.frombuffer(buf, dtype=F8, count=PEER_FLOATS, offset=PEER_FLOATS_OFFSET)
     header["position_m"] = block[0:3]
-    header["eps"] = eps
+    header["eps"] = block[3:7]
     header["linear_velocity_m_per_s"] = block[7:10]
     header["angular_velocity_rad_per_s"] = block[10:13]
     header["wrench"] = block[13:19]
-    header["energy_in_j"] = energy
+    header["energy_in_j"] = float(block[19])
     header["echo_seq"] = echo_seq
     header["echo_stamp_ns"] = echo_stamp_ns
-    header["state"] = state_value
-    header["command"] = command_value
+    header["state"] = _STATES[state]
+    header["command"] = _COMMANDS[command]
     return construct(PeerPose, header)

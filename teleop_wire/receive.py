@@ -94,17 +94,24 @@ def receive(
     limits: SanityLimits = DEFAULT_LIMITS,
     on_resync: Callable[[MessageBase], None] | None = None,
     on_release: Callable[[MessageBase], None] | None = None,
+    hot: Callable[[bytes], MessageBase | None] | None = None,
 ) -> MessageBase | None:
     """The decoded message if it passes ``stream_filter``, else ``None`` (reason counted;
     a message the filter holds for a candidate track is not counted unless dropped).
 
     When the message confirms a new track, the messages the filter held for it go to
-    ``on_release`` first, oldest first (without one they count as ``out_of_order``)."""
-    try:
-        msg = decode(buf, stream_filter.expected_type, limits=limits)
-    except DecodeError as exc:
-        counters.add(exc.reason)
-        return None
+    ``on_release`` first, oldest first (without one they count as ``out_of_order``).
+
+    ``hot`` (optional): a faster decoder of the stream's usual messages, which returns the
+    message ``decode`` would, or ``None`` to leave the bytes to ``decode`` (the compiled
+    ``teleop_kernels.wire.HotDecoder``, built with the same ``limits``)."""
+    msg = None if hot is None else hot(buf)
+    if msg is None:
+        try:
+            msg = decode(buf, stream_filter.expected_type, limits=limits)
+        except DecodeError as exc:
+            counters.add(exc.reason)
+            return None
     verdict = stream_filter.check(msg, now_tick, now_ns)
     if verdict.dropped:
         counters.add("out_of_order", verdict.dropped)

@@ -25,6 +25,7 @@ from services.transport.site_link import (
     socket_path,
 )
 from services.wire import StreamPublisher
+from teleop_kernels.wire import HotDecoder
 from teleop_wire import RejectionCounters, StreamFilter, receive
 
 __all__ = ["Inbox", "LockstepStuck", "ServiceRuntime"]
@@ -66,6 +67,7 @@ class Inbox:
                  expected_sender: str | None = None, maxlen: int = 256, channel=None,
                  source: PolledSubscription | None = None, stream: str | None = None) -> None:
         self.filter = StreamFilter(expected_type=expected_type, expected_sender=expected_sender)
+        self._hot = HotDecoder.of(expected_type, expected_sender)
         self.stream = stream or f"{getattr(expected_type, '__name__', expected_type)} from " \
                                 f"{expected_sender or 'any sender'}"
         self._on_resync = lambda msg: log.warning(
@@ -98,7 +100,8 @@ class Inbox:
         with self._lock:
             self._extra_ticks = extra_ticks  # for _put_released (no closure per message)
             msg = receive(payload, self.filter, self.counters, now_ns=None,
-                          on_resync=self._on_resync, on_release=self._put_released)
+                          on_resync=self._on_resync, on_release=self._put_released,
+                          hot=self._hot)
         if msg is not None:
             self.box.put((time.monotonic_ns(), msg, extra_ticks))
         else:

@@ -81,6 +81,12 @@ def test_the_wire_protocol_imports_only_numpy_pydantic_and_the_core():
             assert _top_level(path) - allowed - sys.stdlib_module_names == set(), name
 
 
+def test_of_the_kernels_only_the_compiled_decode_checks_read_the_wire_protocol():
+    readers = {name for name, deps in IMPORTS.items() if _in(name, "teleop_kernels")
+               and any(_in(d, "teleop_wire") for d in deps)}
+    assert readers == {"teleop_kernels.wire"}
+
+
 def test_the_leaf_imports_neither_services_nor_dashboards():
     for name, deps in IMPORTS.items():
         if _in(name, "teleop_records"):
