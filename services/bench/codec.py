@@ -1,9 +1,10 @@
 """Benchmark of the message codec: median µs of encode and decode per message type.
 
 Target (docs/protocol.md): encode + decode of a PeerPose and of a 7-dof JointState take
-<= 20 µs median together (so each message alone is well under 20 µs), encoded as the loops
-do it: packed straight from the values (:mod:`teleop_wire.packers`); ``encode`` of a model
-is reported beside it. ``teleop bench --only codec``, or :func:`run`, which returns the
+<= 20 µs median together (so each message alone is well under 20 µs), as the loops do it:
+packed straight from the values (:mod:`teleop_wire.packers`) and decoded by the compiled
+checks (:class:`teleop_kernels.wire.HotDecoder`); ``encode`` of a model and ``decode`` are
+reported beside it. ``teleop bench --only codec``, or :func:`run`, which returns the
 figures as a dict.
 
 Each sample times a batch of calls with ``time.perf_counter_ns`` and divides by the batch
@@ -31,6 +32,7 @@ from teleop_wire import (
     decode,
     encode,
 )
+from teleop_kernels.wire import HotDecoder
 from teleop_wire.packers import JointStatePacker, PeerPosePacker
 
 __all__ = ["HOT_PAIR", "TARGET_US", "bench", "median_us", "run", "sample_messages"]
@@ -114,10 +116,15 @@ def run(quick: bool = False) -> dict:
             "bytes": len(data),
             "construct_us": build,
         }
-    for name, pack in _packed(sample_messages()).items():
+    messages = sample_messages()
+    for name, pack in _packed(messages).items():
         row = results[name]
         row["pack_us"] = median_us(pack, samples, batch)
-        row["packed_total_us"] = row["pack_us"] + row["decode_us"]
+        data, hot = encode(messages[name]), HotDecoder(type(messages[name]), "slave-ctl")
+        if hot(data) != messages[name]:
+            raise RuntimeError(f"the compiled checks do not decode {name} as decode does")
+        row["hot_decode_us"] = median_us(lambda d=data, h=hot: h(d), samples, batch)
+        row["packed_total_us"] = row["pack_us"] + row["hot_decode_us"]
     total = sum(results[name]["packed_total_us"] for name in HOT_PAIR)
     results["hot_pair"] = {
         "total_us": total,
@@ -161,10 +168,12 @@ def bench(quick: bool, context: dict) -> dict[str, dict]:
     figures["PeerPose_construct_validated_us"] = res["PeerPose"]["construct_us"]
     for name in HOT_PAIR:
         figures[f"{name}_pack_us"] = res[name]["pack_us"]
+        figures[f"{name}_hot_decode_us"] = res[name]["hot_decode_us"]
+        figures[f"{name}_decode_us"] = res[name]["decode_us"]
     return {"codec": entry(
         figures, "hot_pair_pack_decode_us", TARGET_US, "µs",
         "teleop bench --only codec",
-        note="median of batches; PeerPose + JointState7 packed (as the loops send them) + "
-             "decoded, together; model encode + decode beside it",
+        note="median of batches; PeerPose + JointState7 packed and decoded as the loops do "
+             "(packers, compiled checks), together; model encode + decode beside it",
     )}
 

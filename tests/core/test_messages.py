@@ -558,7 +558,8 @@ def test_codec_benchmark_runs():
     results = bench.run(quick=True)
     assert set(results) == {*bench.sample_messages(), "hot_pair"}
     pair = results["hot_pair"]
-    packed = sum(results[name]["pack_us"] + results[name]["decode_us"] for name in bench.HOT_PAIR)
+    packed = sum(results[name]["pack_us"] + results[name]["hot_decode_us"]
+                 for name in bench.HOT_PAIR)
     model = sum(results[name]["total_us"] for name in bench.HOT_PAIR)
     assert pair["total_us"] == pytest.approx(packed) and pair["total_us"] > 0
     assert pair["model_total_us"] == pytest.approx(model)
