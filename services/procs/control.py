@@ -122,7 +122,9 @@ def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool, resender: _Resen
     while not rt.stop.is_set():
         if lockstep:
             resender.maybe()
-        item = inbox.take()
+            item = inbox.take()
+        else:  # the wait and the take in one (Inbox.get): the loop is usually ahead
+            item = inbox.get(0.05)
         if item is not None and (not lockstep or item[1].tick >= tick):
             return item[1]
         if item is None:
@@ -132,7 +134,8 @@ def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool, resender: _Resen
                 rt.lockstep_timeout(f"joint state of tick {tick} from {hw_name}", inbox, mark)
                 warn_at = time.monotonic() + rt.config.run.lockstep_timeout_s
                 mark = inbox.progress()
-            inbox.wait(0.05)
+            if lockstep:
+                inbox.wait(0.05)
     return None
 
 

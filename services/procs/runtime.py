@@ -135,6 +135,20 @@ class Inbox:
         self.pump()
         return self.box.take()
 
+    def get(self, timeout: float):
+        """The next item, waiting up to about ``timeout`` s for one (``None`` after that).
+
+        Polled: a loop that is ahead of its stream (the usual case) goes straight to the
+        blocking receive, which returns at once when a payload is queued, and drains the
+        rest after it: one empty poll of the source per item, where ``take`` then ``wait``
+        then ``take`` make three."""
+        if self._source is None:
+            return self.box.get(timeout)
+        if len(self.box):
+            return self.take()  # the newest: what the source queued since comes first
+        self.wait(timeout)
+        return self.box.take()
+
     def drain(self) -> list:
         """Every pending item, oldest first (FIFO inboxes)."""
         self.pump()
