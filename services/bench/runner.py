@@ -1,7 +1,7 @@
 """``run_all``: run the selected benchmarks and gather their entries with the machine's.
 
 Groups run in a fixed order (cheap first; ``zenoh`` before ``e2e``, whose target is derived
-from the raw Zenoh round trip of the same run; the realtime runs of whole cells last).
+from the raw Zenoh round trip of the same run; the runs of whole cells last).
 Each group is one module of this package with a ``bench(quick, context)`` function; to add
 one, register it in :data:`GROUPS` with the entries it returns. ``only`` names groups or entries
 (``"tick"`` or ``"tick_slave"``: an entry selects its whole group). A group that raises is
@@ -19,6 +19,7 @@ from services.bench import (
     codec,
     e2e,
     floor,
+    lockstep,
     realtime,
     recorder,
     recorder_loops,
@@ -43,6 +44,7 @@ GROUPS: dict[str, tuple[Callable[[bool, dict], dict[str, dict]], tuple[str, ...]
     "security": (security.bench, ("security_session_open", "security_rtt_overhead")),
     "recorder": (recorder.bench, ("recorder_log_rows", "recorder_throughput")),
     "floor": (floor.bench, ("transport_floor_cores",)),
+    "lockstep": (lockstep.bench, ("lockstep_cell",)),
     "realtime": (realtime.bench, ("realtime_period_error", "realtime_deadline_misses",
                                    "realtime_cell_cpu_cores", "realtime_pose_to_torque")),
     "recorder_loops": (recorder_loops.bench, ("recorder_loop_p99_ratio",)),

@@ -258,7 +258,7 @@ def main(config, name: str) -> int:
     rt.install_signal_handlers()
     controller = rt.side  # "master" or "slave": the controller of this site
     lockstep = config.run.clock == "sim"
-    joint_pub = rt.publisher(rt.side, "hw/joint_state")
+    joint_pub = rt.publisher(rt.side, "hw/joint_state", zenoh_too=lockstep)  # (_OtherSite)
     inbox = rt.inbox(rt.side, "hw/torque_cmd", TorqueCommand, fifo=lockstep, sender=controller)
     period_ns = round(1e9 / config.run.rate_hz)
     stats = LoopStats(None if lockstep else period_ns, None if lockstep else StageCpu(STAGES))

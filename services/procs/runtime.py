@@ -215,6 +215,22 @@ def _transport_config(config):
     return config.transport.model_copy(update={"json5_overrides": overrides})
 
 
+class _Both:
+    """One stream put on the site link and on Zenoh."""
+
+    def __init__(self, link: SiteLinkPublisher, zenoh) -> None:
+        self.link, self.zenoh = link, zenoh
+
+    def put(self, payload: bytes) -> None:
+        self.link.put(payload)
+        self.zenoh.put(payload)
+
+    def wait_matched(self, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        return self.link.wait_matched(timeout) and self.zenoh.wait_matched(
+            max(0.0, deadline - time.monotonic()))
+
+
 class ServiceRuntime:
     """The environment of one service process (see the module docstring)."""
 
@@ -254,35 +270,39 @@ class ServiceRuntime:
 
     def _site_link(self, side: str, stream: str):
         """The socket path of a site-local stream (``hw/...`` of this service's own side)
-        when the realtime site link is on (``transport.site_link = "unix"``), else None."""
+        when the site link is on (``transport.site_link = "unix"``), else None."""
         cfg = self.config
-        if (cfg.run.clock != "realtime" or cfg.transport.site_link != "unix"
-                or side != self.side or not stream.startswith("hw/")):
+        if (cfg.transport.site_link != "unix" or side != self.side
+                or not stream.startswith("hw/")):
             return None
         directory = cfg.transport.site_link_dir or default_dir()
         return socket_path(directory, str(self.transport.key(side, stream)))
 
-    def publisher(self, side: str, stream: str) -> StreamPublisher:
+    def publisher(self, side: str, stream: str, *, zenoh_too: bool = False) -> StreamPublisher:
+        """The stream's publisher: the site link for a site-local stream when it is on, with
+        ``zenoh_too`` on Zenoh as well (the same bytes: a lockstep hardware's joint states,
+        which pace the other site's hardware), else Zenoh."""
         path = self._site_link(side, stream)
-        if path is not None:
-            pub = SiteLinkPublisher(path)
-            self._site_links.append(pub)
-            return StreamPublisher(pub, self.sender_id)
-        return StreamPublisher(self.transport.publisher(self.transport.key(side, stream)),
-                               self.sender_id)
+        if path is None or zenoh_too:
+            zenoh = self.transport.publisher(self.transport.key(side, stream))
+            if path is None:
+                return StreamPublisher(zenoh, self.sender_id)
+        pub = SiteLinkPublisher(path)
+        self._site_links.append(pub)
+        return StreamPublisher(_Both(pub, zenoh) if zenoh_too else pub, self.sender_id)
 
     def inbox(self, side: str, stream: str, expected_type, *, fifo: bool,
               sender: str | None = None) -> Inbox:
         expected = None if sender is None else f"{self.config.cell}/{sender}"
         channel = channel_for(self.config, f"{side}/{stream}", self.name)
         key = self.transport.key(side, stream)
-        if self.config.run.clock != "realtime":
-            # Lockstep keeps the callback inboxes: its speed is not a deadline.
+        path = self._site_link(side, stream)
+        if path is None and self.config.run.clock != "realtime":
+            # Lockstep keeps Zenoh's callbacks for what crosses the network.
             inbox = Inbox(expected_type, self.counters, fifo, expected, channel=channel,
                           stream=f"{side}/{stream}")
             self.transport.subscribe(key, inbox)
             return inbox
-        path = self._site_link(side, stream)
         if path is not None:
             source = SiteLinkSource(path)
             self._site_links.append(source)

@@ -103,11 +103,12 @@ class ZenohConfig(BaseModel):
     #: the control messages are ~100-300 B; with it on, sessions run the pools' watchdog
     #: threads, and the test suite left ~30 pool files (16 MB each) in /dev/shm.
     shared_memory: bool = False
-    #: How a realtime site's hardware and controller exchange ``hw/joint_state`` and
+    #: How a site's hardware and controller exchange ``hw/joint_state`` and
     #: ``hw/torque_cmd``: ``"unix"``, datagrams between the two loop threads on one machine
-    #: (services/transport/site_link.py; 0.3 core less for a cell on the reference
-    #: machine), or ``"zenoh"``, where the two run on different machines. Lockstep always
-    #: uses Zenoh (the other site's hardware paces itself on this site's joint states).
+    #: (services/transport/site_link.py; 0.3 core less for a realtime cell on the reference
+    #: machine, and each lockstep tick two network hops shorter), or ``"zenoh"``, where the
+    #: two run on different machines. In lockstep the hardware's joint states also go out
+    #: on Zenoh: the other site's hardware paces itself on them.
     site_link: Literal["unix", "zenoh"] = "unix"
     #: Where the ``"unix"`` site links' sockets go (private to the user); default
     #: ``$TMPDIR/teleop-<uid>``.

@@ -253,8 +253,11 @@ def test_forged_headers_in_a_running_cell_change_nothing(stream, receiver, monke
     from services.config import load_config
 
     ticks = 1200
+    # The torque stream on Zenoh, as between two machines (on the site link it never
+    # crosses the network: docs/transport.md).
     config = load_config(overrides={"transport.prefix": unique_prefix(),
-                                    "run.max_ticks": ticks})
+                                    "run.max_ticks": ticks,
+                                    "transport.site_link": "zenoh"})
     port = orchestrator.free_port()
     monkeypatch.setattr(orchestrator, "free_port", lambda: port)  # to reach the hub
     done, errors = [], []

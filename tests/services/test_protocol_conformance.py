@@ -109,10 +109,11 @@ def decode_telemetry(buf: bytes) -> dict:
     return {**header, "sender": sid[:slen].decode("utf-8"), "seq": seq, "tick": tick}
 
 
-def _capture(clock: str, ticks: int) -> list[tuple[str, bytes]]:
+def _capture(clock: str, ticks: int, site_link: str) -> list[tuple[str, bytes]]:
     prefix = unique_prefix()
     cfg = load_config(overrides={"run.clock": clock, "run.max_ticks": ticks,
-                                 "transport.prefix": prefix}, environ={})
+                                 "transport.prefix": prefix,
+                                 "transport.site_link": site_link}, environ={})
     samples: list[tuple[str, bytes]] = []
     taps: list[Transport] = []
 
@@ -130,10 +131,13 @@ def _capture(clock: str, ticks: int) -> list[tuple[str, bytes]]:
     return [(key.removeprefix(f"{prefix}/{cfg.cell}/"), payload) for key, payload in samples]
 
 
-@pytest.mark.parametrize("clock, ticks", [("sim", 300), ("realtime", 600)])
+# Lockstep with every stream on Zenoh (a site's hardware and controller on two machines);
+# realtime as the default cell runs it (the site-local streams on the site link).
+@pytest.mark.parametrize("clock, ticks, site_link", [("sim", 300, "zenoh"),
+                                                     ("realtime", 600, "unix")])
 @pytest.mark.slow
-def test_every_captured_sample_decodes_as_the_document_says(clock, ticks):
-    samples = _capture(clock, ticks)
+def test_every_captured_sample_decodes_as_the_document_says(clock, ticks, site_link):
+    samples = _capture(clock, ticks, site_link)
     seen: dict[str, int] = {}
     batches: dict[str, list[int]] = {}
     pose_seqs: dict[str, list[int]] = {}
