@@ -94,7 +94,7 @@ def receive(
     limits: SanityLimits = DEFAULT_LIMITS,
     on_resync: Callable[[MessageBase], None] | None = None,
     on_release: Callable[[MessageBase], None] | None = None,
-    hot: Callable[[bytes], MessageBase | None] | None = None,
+    hot: Callable[[object], MessageBase | None] | None = None,
 ) -> MessageBase | None:
     """The decoded message if it passes ``stream_filter``, else ``None`` (reason counted;
     a message the filter holds for a candidate track is not counted unless dropped).

@@ -48,12 +48,14 @@ class Inbox:
 
     Items are ``(rx_ns, msg, extra_ticks)``. Fed one of two ways:
 
-    - *polled* (``source`` a :class:`~services.transport.PolledSubscription`, what
-      :meth:`ServiceRuntime.inbox` builds in realtime): Zenoh keeps the samples and the loop thread
-      decodes them when it calls :meth:`take`, :meth:`drain` or :meth:`wait` — no callback
-      thread, no GIL hand-over per sample (docs/performance.md, "Realtime settings");
-    - *callback* (``source=None``, lockstep): the inbox is itself the sink of a Zenoh
-      callback.
+    - *polled* (``source`` a :class:`~services.transport.PolledSubscription` or a site
+      link's :class:`~services.transport.site_link.SiteLinkSource`, what
+      :meth:`ServiceRuntime.inbox` builds in realtime, and for the site link in both
+      clocks): the source keeps the payloads and the loop thread decodes them when it calls
+      :meth:`take`, :meth:`get`, :meth:`drain` or :meth:`wait` — no callback thread, no GIL
+      hand-over per sample (docs/performance.md, "Realtime settings");
+    - *callback* (``source=None``, lockstep over Zenoh): the inbox is itself the sink of a
+      Zenoh callback.
 
     ``channel`` (optional) sits between the network and the decoder: ``channel(payload,
     deliver)`` calls ``deliver(payload, extra_ticks)`` zero or more times, now or later —

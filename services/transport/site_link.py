@@ -6,8 +6,8 @@ threads) before the loop sees it; on the 2-core reference machine that transport
 cost 0.65-0.79 core for the four loops of a cell doing nothing else, and 0.38-0.41 core
 with the site-local pair on Unix datagram sockets written and read by the loop threads
 themselves (docs/performance.md, "What the targets need"). With ``transport.site_link =
-"unix"`` (the default) a realtime cell sends those two streams here, with the same bytes
-(docs/protocol.md): the receiver's filter, counters and fault channels are the same.
+"unix"`` (the default) a cell sends those two streams here in both clocks, with the same
+bytes (docs/protocol.md): the receiver's filter, counters and fault channels are the same.
 
 - :class:`SiteLinkSource` (receiver): binds the stream's socket file; the
   :class:`~services.transport.polled.PolledSubscription` interface (``try_recv``,
