@@ -49,13 +49,14 @@ class Inbox:
     Items are ``(rx_ns, msg, extra_ticks)``. Fed one of two ways:
 
     - *polled* (``source`` a :class:`~services.transport.PolledSubscription` or a site
-      link's :class:`~services.transport.site_link.SiteLinkSource`, what
-      :meth:`ServiceRuntime.inbox` builds in realtime, and for the site link in both
-      clocks): the source keeps the payloads and the loop thread decodes them when it calls
-      :meth:`take`, :meth:`get`, :meth:`drain` or :meth:`wait` — no callback thread, no GIL
-      hand-over per sample (docs/performance.md, "Realtime settings");
-    - *callback* (``source=None``, lockstep over Zenoh): the inbox is itself the sink of a
-      Zenoh callback.
+      link's :class:`~services.transport.site_link.SiteLinkSource`: what
+      :meth:`ServiceRuntime.inbox` builds, in both clocks): the source keeps the payloads
+      and the loop thread decodes them when it calls :meth:`take`, :meth:`get`,
+      :meth:`drain` or :meth:`wait` — no callback thread, no GIL hand-over per sample
+      (docs/performance.md, "Realtime settings"; in lockstep it made the cell's tick ~60 µs
+      of CPU cheaper per service);
+    - *callback* (``source=None``): the inbox is itself the sink of a Zenoh callback (tools
+      and tests that subscribe themselves).
 
     ``channel`` (optional) sits between the network and the decoder: ``channel(payload,
     deliver)`` calls ``deliver(payload, extra_ticks)`` zero or more times, now or later —
@@ -299,12 +300,6 @@ class ServiceRuntime:
         channel = channel_for(self.config, f"{side}/{stream}", self.name)
         key = self.transport.key(side, stream)
         path = self._site_link(side, stream)
-        if path is None and self.config.run.clock != "realtime":
-            # Lockstep keeps Zenoh's callbacks for what crosses the network.
-            inbox = Inbox(expected_type, self.counters, fifo, expected, channel=channel,
-                          stream=f"{side}/{stream}")
-            self.transport.subscribe(key, inbox)
-            return inbox
         if path is not None:
             source = SiteLinkSource(path)
             self._site_links.append(source)
