@@ -20,6 +20,7 @@ from collections.abc import Callable
 import numpy as np
 
 from services.bench.result import entry
+from teleop_kernels.wire import HotDecoder
 from teleop_wire import (
     JointState,
     LoopStats,
@@ -32,7 +33,6 @@ from teleop_wire import (
     decode,
     encode,
 )
-from teleop_kernels.wire import HotDecoder
 from teleop_wire.packers import JointStatePacker, PeerPosePacker
 
 __all__ = ["HOT_PAIR", "TARGET_US", "bench", "median_us", "run", "sample_messages"]

@@ -24,6 +24,7 @@ from teleop_core.safety.state_machine import SafetyMachine
 from teleop_kernels.controllers import CompiledMasterController, CompiledSlaveController
 from teleop_kernels.hand import warm_up as hand_warm_up
 from teleop_kernels.held import warm_up as held_warm_up
+from teleop_kernels.wire import warm_up as wire_warm_up
 
 __all__ = [
     "build_master_arm",
@@ -75,6 +76,7 @@ def compile_kernels(config) -> None:
     hand_warm_up(kraft_master().dof)
     held_warm_up(slave_arm().dof)
     held_warm_up(kraft_master().dof)
+    wire_warm_up()  # every inbox's decode checks (teleop_kernels.wire)
 
 
 def _master_controller(config) -> CompiledMasterController:

@@ -26,6 +26,7 @@ from services.transport.site_link import (
 )
 from services.wire import StreamPublisher
 from teleop_kernels.wire import HotDecoder
+from teleop_kernels.wire import warm_up as wire_warm_up
 from teleop_wire import RejectionCounters, StreamFilter, receive
 
 __all__ = ["Inbox", "LockstepStuck", "ServiceRuntime"]
@@ -197,6 +198,10 @@ class Inbox:
 #: (fewer messages).
 REALTIME_TELEMETRY_BATCH = 10
 
+#: Site-link messages a lockstep sender keeps while its receiver's queue is full
+#: (SiteLinkPublisher's backlog): as many as a lockstep inbox holds.
+LOCKSTEP_BACKLOG = 256
+
 #: How often the runtime's waker thread checks for polled waits that have timed out.
 WAKER_PERIOD_S = 0.01
 
@@ -240,6 +245,7 @@ class ServiceRuntime:
     def __init__(self, config, name: str) -> None:
         if name not in SERVICES + EXTRA_SERVICES:
             raise ValueError(f"service: unknown {name!r}; known: {SERVICES + EXTRA_SERVICES}")
+        wire_warm_up()  # the inboxes' decode checks, loaded before this service is present
         self.config = config
         self.name = name
         self.side = SIDE_OF[name]
@@ -290,7 +296,8 @@ class ServiceRuntime:
             zenoh = self.transport.publisher(self.transport.key(side, stream))
             if path is None:
                 return StreamPublisher(zenoh, self.sender_id)
-        pub = SiteLinkPublisher(path)
+        lockstep = self.config.run.clock != "realtime"
+        pub = SiteLinkPublisher(path, backlog=LOCKSTEP_BACKLOG if lockstep else 0)
         self._site_links.append(pub)
         return StreamPublisher(_Both(pub, zenoh) if zenoh_too else pub, self.sender_id)
 

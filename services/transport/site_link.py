@@ -15,8 +15,11 @@ bytes (docs/protocol.md): the receiver's filter, counters and fault channels are
 - :class:`SiteLinkPublisher` (sender): ``put`` never blocks; a datagram that finds no
   receiver, or a receiver whose queue is full, is dropped and counted (as Zenoh's DROP
   congestion control does). The kernel queues ``net.unix.max_dgram_qlen`` datagrams per
-  socket (10 by default): a loop that is 10 ticks behind has lost the older ones, and it
-  takes the newest anyway.
+  socket (10 by default): a realtime loop that is 10 ticks behind has lost the older ones,
+  and it takes the newest anyway. In lockstep the publisher keeps what did not fit (a
+  ``backlog``) and sends it first at its next put: a receiver stopped for seconds (a frozen
+  controller, while its hardware goes on after each lockstep timeout and re-sends every
+  ``RESEND_S``) still gets every tick's message, in order, as Zenoh's routers deliver them.
 
 The sockets live in a directory only this user can enter (0700), named by a hash of the
 Zenoh key, so that two cells (or two test runs) never meet: ``socket_path(dir, key)``.
@@ -30,6 +33,7 @@ import socket
 import tempfile
 import threading
 import time
+from collections import deque
 from pathlib import Path
 
 __all__ = ["SiteLinkPublisher", "SiteLinkSource", "default_dir", "socket_path"]
@@ -133,19 +137,54 @@ class SiteLinkPublisher:
     """The sending end of one site-local stream (the ``put``/``wait_matched`` of a Zenoh
     publisher, as :class:`~services.wire.StreamPublisher` uses it)."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, backlog: int = 0) -> None:
         self.path = Path(path)
         self._address = str(self.path)
         self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
         self._sock.setblocking(False)
         self.dropped = 0
+        self._backlog: deque[bytes] = deque()
+        self._backlog_max = backlog
 
     def put(self, payload: bytes) -> None:
-        """Send one datagram; never blocks (no receiver, or its queue full: dropped)."""
+        """Send one datagram; never blocks. No receiver: dropped (counted). The receiver's
+        queue full: dropped, or with a ``backlog`` (lockstep, where every message counts)
+        kept, up to that many, and sent first by the next ``put`` that finds room."""
+        backlog = self._backlog
+        if backlog and not self.flush():
+            self._keep(payload)
+            return
         try:
             self._sock.sendto(payload, self._address)
-        except OSError:  # BlockingIOError, FileNotFoundError, ConnectionRefusedError
+        except BlockingIOError:
+            self._keep(payload)
+        except OSError:  # FileNotFoundError, ConnectionRefusedError: no receiver
             self.dropped += 1
+
+    def _keep(self, payload: bytes) -> None:
+        if not self._backlog_max:
+            self.dropped += 1
+            return
+        if len(self._backlog) >= self._backlog_max:
+            self._backlog.popleft()
+            self.dropped += 1
+        self._backlog.append(payload)
+
+    def flush(self) -> bool:
+        """Send the backlog, oldest first, as far as the receiver's queue has room; True
+        once it is empty."""
+        backlog = self._backlog
+        while backlog:
+            try:
+                self._sock.sendto(backlog[0], self._address)
+            except BlockingIOError:
+                return False
+            except OSError:  # the receiver is gone: what it would have read is lost
+                self.dropped += len(backlog)
+                backlog.clear()
+                return True
+            backlog.popleft()
+        return True
 
     def wait_matched(self, timeout: float) -> bool:
         """Start-up: until the receiver's socket exists (polled every 10 ms)."""

@@ -75,6 +75,42 @@ def test_a_full_receiver_queue_drops_without_blocking_the_sender(link_dir):
         pub.undeclare()
 
 
+def test_a_lockstep_backlog_delivers_every_message_in_order_once_the_receiver_reads(link_dir):
+    """The receiver stopped (a frozen controller): what did not fit its queue is kept and
+    sent, oldest first, by the first put after it has room again; beyond the backlog the
+    oldest kept ones go, counted."""
+    path = socket_path(link_dir, "p/c/master/hw/joint_state")
+    with SiteLinkSource(path) as source:
+        pub = SiteLinkPublisher(path, backlog=20)
+        sent = 0
+        while not pub._backlog:  # until the kernel's queue is full
+            pub.put(b"%06d" % sent)
+            sent += 1
+            assert sent < 100_000
+        for _ in range(29):
+            pub.put(b"%06d" % sent)
+            sent += 1
+        assert pub.dropped == 10 and len(pub._backlog) == 20
+
+        def drain() -> list[bytes]:
+            out = []
+            while (payload := source.try_recv()) is not None:
+                out.append(payload)
+            return out
+
+        got = drain()
+        pub.put(b"end")  # after the backlog, whatever room the queue has now
+        while pub._backlog:
+            got += drain()
+            pub.flush()
+        got += drain()
+        assert got[-1] == b"end"
+        numbers = [int(p) for p in got[:-1]]
+        queued = sent - 30
+        assert numbers == [*range(queued), *range(sent - 20, sent)]
+        pub.undeclare()
+
+
 def test_wake_ends_a_blocked_recv_with_the_sources_own_token(link_dir):
     with SiteLinkSource(socket_path(link_dir, "p/c/slave/hw/joint_state")) as source:
         got = []
@@ -137,6 +173,18 @@ def test_a_realtime_service_puts_only_its_site_local_streams_on_the_link(link_di
         assert not isinstance(inbox._source, SiteLinkSource)
     finally:
         zenoh_rt.close()
+
+
+def test_a_lockstep_hardware_puts_its_joint_states_on_the_link_and_on_zenoh(link_dir):
+    rt = ServiceRuntime(_config(link_dir, **{"run.clock": "sim"}), "slave-hw")
+    try:
+        both = rt.publisher("slave", "hw/joint_state", zenoh_too=True)._pub
+        assert isinstance(both.link, SiteLinkPublisher) and both.link._backlog_max > 0
+        assert not isinstance(both.zenoh, SiteLinkPublisher)
+        torque = rt.inbox("slave", "hw/torque_cmd", TorqueCommand, fifo=True)
+        assert isinstance(torque._source, SiteLinkSource)
+    finally:
+        rt.close()
 
 
 def test_an_inbox_on_the_link_decodes_filters_and_counts(link_dir):
