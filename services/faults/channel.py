@@ -1,7 +1,7 @@
 """``build_channel(config, stream, receiver)``: the impairment channel of one receiver.
 
 The channel sits in the receiving service between Zenoh and the decoder (the ``channel``
-hook of :class:`services.procs.runtime.Inbox`): ``channel(payload, deliver)`` reads the
+hook of :class:`services.procs.inbox.Inbox`): ``channel(payload, deliver)`` reads the
 message's tick from its header (bytes 16..24, docs/protocol.md §3), asks the
 :class:`~services.faults.plan.StreamPlan` what happens to it and calls
 ``deliver(payload, extra_ticks)`` zero or more times. It never blocks.

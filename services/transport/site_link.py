@@ -36,7 +36,7 @@ import time
 from collections import deque
 from pathlib import Path
 
-__all__ = ["SiteLinkPublisher", "SiteLinkSource", "default_dir", "socket_path"]
+__all__ = ["SiteLinkPublisher", "SiteLinkSource", "TeePublisher", "default_dir", "socket_path"]
 
 #: Larger than any message of the protocol (docs/protocol.md: 4096 bytes at most).
 _MAX_DATAGRAM = 8192
@@ -197,3 +197,20 @@ class SiteLinkPublisher:
 
     def undeclare(self) -> None:
         self._sock.close()
+
+
+class TeePublisher:
+    """One stream put on the site link and on Zenoh (a lockstep hardware's joint states:
+    its controller reads the link, the other site's hardware paces itself on Zenoh)."""
+
+    def __init__(self, link: SiteLinkPublisher, zenoh) -> None:
+        self.link, self.zenoh = link, zenoh
+
+    def put(self, payload: bytes) -> None:
+        self.link.put(payload)
+        self.zenoh.put(payload)
+
+    def wait_matched(self, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        return self.link.wait_matched(timeout) and self.zenoh.wait_matched(
+            max(0.0, deadline - time.monotonic()))

@@ -16,7 +16,7 @@ from services.faults.counts import expected_injections
 from services.faults.models import BurstLoss, Corrupt, Duplicate, Jitter, Loss, RateLimit
 from services.faults.plan import StreamPlan
 from services.faults.rng import draw_key, uniform, uniforms
-from services.procs.runtime import Inbox
+from services.procs.inbox import Inbox
 from teleop_wire import (
     DecodeError,
     PeerPose,

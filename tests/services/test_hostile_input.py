@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from services.nodes.samples import PoseSample
-from services.procs.runtime import Inbox
+from services.procs.inbox import Inbox
 from services.wire import StreamPublisher, joint_state_msg, pose_msg, torque_msg
 from teleop_core import euler_params as ep
 from teleop_core.control import PoseTwist

@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 
-from services.procs.runtime import Inbox
+from services.procs.inbox import Inbox
 from services.transport import FifoMailbox, Transport, ZenohConfig
 from services.wire import StreamPublisher, torque_msg
 from teleop_wire import RejectionCounters, TorqueCommand

@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 from services.config import load_config
-from services.procs.runtime import Inbox, ServiceRuntime
+from services.procs.inbox import Inbox
+from services.procs.runtime import ServiceRuntime
 from services.transport.site_link import SiteLinkPublisher, SiteLinkSource, socket_path
 from services.wire import StreamPublisher, torque_msg
 from teleop_wire import RejectionCounters, TorqueCommand
