@@ -182,7 +182,10 @@ class Browser:
                 return value
             if self.proc.poll() is not None:
                 raise BrowserError(f"chromium exited (code {self.proc.returncode})")
-            self.next_frame(frames)
+            # The frames within this wait's own budget (not next_frame's 30 s): on a loaded
+            # machine SwiftShader drew 30 frames of the viewer in more than 30 s (CI,
+            # 2026-12-22), while the 180 s the caller allowed had not run out.
+            self.next_frame(frames, timeout_s=max(deadline - time.monotonic(), 1.0))
         raise BrowserError(f"timed out after {timeout_s} s waiting for {condition!r}")
 
     def screenshot(self, path: str | Path | None = None) -> bytes:
