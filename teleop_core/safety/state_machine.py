@@ -18,6 +18,7 @@ Master::
     ENGAGED ─clutch pressed─▶ CLUTCH (gain → 0 over fade_ticks; the slave holds)
     CLUTCH ─clutch released─▶ ALIGNING       (re-index: the slave never jumps)
     CLUTCH ─slave stale─▶ FADE
+    ESTOP ─cleared, recovered─▶ ALIGNING
 
 The mapping is *kept* when the FADE came from an ENGAGED the slave had confirmed and the
 master moved at most ``reindex_tolerance_m``/``_eps`` since it left ENGAGED (``moved_*``,
@@ -32,6 +33,7 @@ Slave::
     INIT ─recovered, master pose in ENGAGED, aligned─▶ ENGAGED (ramp up)
     ENGAGED ─master stale or master not ENGAGED─▶ HOLD (hold position with joint damping)
     HOLD ─recovered, master pose in ENGAGED, aligned─▶ ENGAGED (ramp up)
+    ESTOP ─cleared─▶ HOLD  (always: recovery counts from the HOLD, as after any outage)
 
 *Aligned*: the coupling error e = [Δx; δε̂] (eqs. 15, 36b) is within ``engage_tolerance_m``/
 ``_eps`` of zero (a master that re-indexed onto this slave) or of the error the contact
@@ -40,7 +42,9 @@ its last engaged wrench, eq. 31, :mod:`teleop_core.safety.equilibrium`): a maste
 its mapping and did not move brings that error back; pushing 16 N on the wall it is 8 mm,
 in free space zero (a tracking lag at the HOLD is not a push to bring back).
 
-ESTOP is entered from any state on request and latched until :meth:`clear_estop`.
+ESTOP is entered from any state on request and latched until :meth:`clear_estop`; a
+cleared master leaves it for ALIGNING once recovered (a re-index), a cleared slave for HOLD
+on the next tick, even when the master's stop cleared first and it is ENGAGED again.
 The master re-indexes its workspace mapping onto the slave's pose whenever it leaves
 ALIGNING (the ``index`` flag), so that the slave never jumps at (re-)engagement, and goes on
 re-indexing every tick until the slave confirms that engagement: until then its coupling
@@ -197,11 +201,11 @@ class SafetyMachine:
         if self.state == SafetyState.ENGAGED:
             if not engaged_peer:
                 self._go(SafetyState.HOLD)
+        elif self.state == SafetyState.ESTOP:  # cleared: held first, whatever the master does
+            self._go(SafetyState.HOLD)
         elif engaged_peer and recovered:
             if self._within(*error) or self._within(*held_error):
                 self._engage(0.0)
-        elif self.state == SafetyState.ESTOP:
-            self._go(SafetyState.HOLD)
 
     def _within(self, m: float, eps: float) -> bool:
         cfg = self.config

@@ -198,6 +198,29 @@ def test_gain_is_continuous_through_fade_resume_and_reindex():
             assert gains[resumed_at - 1] == 0.0
 
 
+def test_a_cleared_stop_holds_the_slave_before_it_reengages_even_with_the_master_engaged():
+    """The master's stop may clear first: it re-indexes and engages while the slave's own
+    latch still holds (an estop test saw the slave go ESTOP->ENGAGED->HOLD)."""
+    s, _ = start("slave", peer=S.ENGAGED)
+    assert s.state == S.ENGAGED
+    s.request_estop()
+    assert [s.update(0, S.ESTOP).state for _ in range(5)] == [S.ESTOP] * 5
+    assert s.update(0, S.ENGAGED).state == S.ESTOP, "latched while the master is engaged"
+    s.clear_estop()
+    moves = [s.update(0, S.ENGAGED).transition for _ in range(CFG.recover_ticks + 1)]
+    assert moves == ["ESTOP->HOLD"] + [None] * (CFG.recover_ticks - 1) + ["HOLD->ENGAGED"]
+
+
+def test_a_cleared_stop_realigns_the_master_once_the_slave_is_fresh():
+    m = master_engaged()
+    m.request_estop()
+    assert m.update(0, S.ENGAGED).state == S.ESTOP
+    m.clear_estop()
+    assert m.update(CFG.stale_ticks + 1, S.HOLD).state == S.ESTOP, "stale: stays stopped"
+    states = [m.update(0, S.HOLD).state for _ in range(CFG.recover_ticks)]
+    assert states == [S.ESTOP] * (CFG.recover_ticks - 1) + [S.ALIGNING]
+
+
 def test_the_slave_reengages_within_tolerance_of_the_error_it_held():
     tol = CFG.engage_tolerance_m
     s, _ = start("slave", peer=S.ENGAGED)
