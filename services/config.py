@@ -33,7 +33,7 @@ from pydantic import (
 
 from services import config_bounds
 from services.config_bounds import MAX_RUN_TICKS, MAX_WAIT_S
-from services.deployment.sites import SitesConfig
+from services.deployment.site_config import SitesConfig
 from services.faults.impairment import Impairment
 from services.names import EXTRA_SERVICES, SERVICES
 from services.transport import ZenohConfig
@@ -246,7 +246,7 @@ class CellConfig(BaseModel):
     slave_site: SlaveSiteConfig = Field(default_factory=SlaveSiteConfig)
     transport: ZenohConfig = Field(default_factory=ZenohConfig)
     recorder: RecorderConfig = Field(default_factory=RecorderConfig)
-    #: The two sites' routers (``teleop up --site``; services.deployment.sites).
+    #: The two sites' routers (``teleop up --site``; services.deployment.site_config).
     sites: SitesConfig = Field(default_factory=SitesConfig)
     #: Network impairments and process faults (services.faults; bounded by
     #: services.config_bounds: ticks within the longest run, delays within a minute).

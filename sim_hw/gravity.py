@@ -13,6 +13,7 @@ import numpy as np
 import pybullet
 
 from sim_hw.physics import OwnsClient, PhysicsConfig, make_client
+from sim_hw.slave_site import SlaveSiteConfig
 from teleop_core._validate import as_array
 
 __all__ = ["GravityModel"]
@@ -27,8 +28,6 @@ class GravityModel(OwnsClient):
     def __init__(self, urdf_path: str | None = None,
                  gravity_m_per_s2: tuple[float, float, float] | None = None) -> None:
         if urdf_path is None:
-            from sim_hw.slave_site import SlaveSiteConfig
-
             urdf_path = SlaveSiteConfig().urdf_path()
         physics = PhysicsConfig()
         self._client = make_client(physics, gravity_m_per_s2 or physics.gravity_m_per_s2)
@@ -46,8 +45,6 @@ class GravityModel(OwnsClient):
     @classmethod
     def for_slave(cls, config=None) -> GravityModel:
         """The model matching :class:`~sim_hw.slave_site.SlaveSiteConfig` ``config``."""
-        from sim_hw.slave_site import SlaveSiteConfig
-
         config = config or SlaveSiteConfig()
         return cls(config.urdf_path(), config.physics.gravity_m_per_s2)
 

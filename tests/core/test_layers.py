@@ -128,3 +128,48 @@ def test_no_module_of_services_logs_to_rerun():
     for name, path in GRAPH.items():
         if _in(name, "services"):
             assert "import rerun" not in path.read_text(), name
+
+
+def _module_imports(path: Path) -> set[str]:
+    """Like :func:`_imports`, but ``from a.b import c`` of a module ``c`` counts only
+    ``a.b.c``: importing a submodule through its package is not an arrow to the package."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            subs = {f"{node.module}.{a.name}" for a in node.names} & GRAPH.keys()
+            out.update(subs or {node.module})
+            if len(subs) < len(node.names):
+                out.add(node.module)
+    return {m for m in out if m in GRAPH}
+
+
+def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One import cycle of ``graph`` (a path that returns to its start), or None."""
+    state: dict[str, int] = {}  # 1: on the path, 2: done
+
+    def visit(name: str, path: list[str]) -> list[str] | None:
+        state[name] = 1
+        for dep in sorted(graph[name]):
+            if state.get(dep) == 1:
+                return path[path.index(dep):] + [dep]
+            if dep not in state and (found := visit(dep, path + [dep])):
+                return found
+        state[name] = 2
+        return None
+
+    for start in sorted(graph):
+        if start not in state and (found := visit(start, [start])):
+            return found
+    return None
+
+
+def test_no_module_imports_itself_through_others():
+    graph = {name: _module_imports(path) - {name} for name, path in GRAPH.items()}
+    assert _cycle(graph) is None
+
+
+def test_the_cycle_finder_finds_one():
+    assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": set()}) == ["a", "b", "c", "a"]
+    assert _cycle({"a": {"b"}, "b": set()}) is None
