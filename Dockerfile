@@ -32,12 +32,13 @@ COPY teleop_wire ./teleop_wire
 COPY teleop_kernels ./teleop_kernels
 COPY sim_hw ./sim_hw
 COPY teleop_records ./teleop_records
+COPY teleop_config ./teleop_config
 COPY services ./services
 COPY dashboards ./dashboards
 # The compiled controller kernels (numba) are built once here, into the image's cache.
 RUN pip install --no-cache-dir --no-deps . \
     && teleop version \
-    && python -c "from services.config import load_config; from services.nodes import build; build.compile_kernels(load_config(None, {}))"
+    && python -c "from teleop_config.cell import load_config; from services.nodes import build; build.compile_kernels(load_config(None, {}))"
 
 # Configs are mounted here (compose.yaml: ./deploy:/deploy:ro).
 VOLUME ["/deploy"]

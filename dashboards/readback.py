@@ -25,7 +25,7 @@ from rerun.chunk import ChunkStore, RrdReader
 
 from dashboards.recorder import paths
 from dashboards.recorder.sinks import rerun_executable
-from services.config import CellConfig
+from teleop_config.cell import CellConfig
 from teleop_records.records import Records, Transition, record_fields
 
 __all__ = ["Recording", "check_rrd_header", "load_recording", "records_from_table",
@@ -50,7 +50,7 @@ class Recording:
     rejections: list[dict] = field(default_factory=list)
 
     def config(self):
-        """The run's ``services.config.CellConfig``, if the recording holds it. A recording
+        """The run's ``teleop_config.cell.CellConfig``, if the recording holds it. A recording
         written before ``run.scenario`` became ``run.motion`` is read with the field renamed
         (a recording is data: it stays readable; a config file with the old name is refused)."""
         if self.config_json is None:

@@ -76,7 +76,7 @@ def version() -> None:
 def _load(config: Path | None, sets: list[str] | None = None, **overrides):
     """The config: the file, then TELEOP__* variables, then ``--set`` fields, then the
     command's own flags (those given); exit 2 with the field named when it does not fit."""
-    from services.config import ConfigError, load_config, parse_sets
+    from teleop_config.cell import ConfigError, load_config, parse_sets
 
     try:
         given = {**parse_sets(sets or []),
@@ -88,11 +88,11 @@ def _load(config: Path | None, sets: list[str] | None = None, **overrides):
 
 
 def _derived(model, field: str, **update):
-    """``model`` with ``update``, validated again (services.config.with_updates); a value
+    """``model`` with ``update``, validated again (teleop_config.cell.with_updates); a value
     from a flag that does not fit is an error naming ``field`` (exit 2)."""
     from pydantic import ValidationError
 
-    from services.config import with_updates
+    from teleop_config.cell import with_updates
 
     try:
         return with_updates(model, **update)
@@ -494,7 +494,7 @@ def config_show(
     TOML that --config reads back."""
     import json
 
-    from services.config_toml import dumps
+    from teleop_config.toml import dumps
 
     cfg = _load(config, sets)
     typer.echo(json.dumps(cfg.model_dump(mode="json"), indent=2) if json_out else dumps(cfg),

@@ -7,8 +7,8 @@ rows that arrived per service, the motion's tick count and the safety transition
 
 from __future__ import annotations
 
-from services.names import SERVICES, SIDE_OF
 from services.procs.timing import loop_cores
+from teleop_config.names import SERVICES, SIDE_OF
 
 __all__ = ["explain"]
 

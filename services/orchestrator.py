@@ -19,14 +19,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from services.config import ConfigError
 from services.deployment import launch
-from services.names import SERVICES
 from services.nodes import build
 from services.procs.recorder_cells import other_cells_problem
 from services.telemetry import RELAY_STREAM, RecordAssembler, decode_batch
 from services.transport import Transport, ZenohConfig
 from services.transport.ports import free_port
+from teleop_config.cell import ConfigError
+from teleop_config.names import SERVICES
 from teleop_records.records import Records
 
 __all__ = ["CellRun", "run_cell"]

@@ -30,10 +30,10 @@ from pathlib import Path
 
 import zenoh
 
-from services.config import ConfigError, load_config, with_updates
 from services.security import default_policy, router_config
 from services.stopping import install
 from services.transport import Transport, ZenohConfig
+from teleop_config.cell import ConfigError, load_config, with_updates
 
 __all__ = ["cli", "main", "router_zenoh_config"]
 

@@ -13,9 +13,9 @@ import os
 import sys
 import traceback
 
-from services.config import ConfigError, load_config
-from services.names import EXTRA_SERVICES, SERVICES
 from services.procs.runtime import LockstepStuck
+from teleop_config.cell import ConfigError, load_config
+from teleop_config.names import EXTRA_SERVICES, SERVICES
 
 __all__ = ["main", "run_service"]
 

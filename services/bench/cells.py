@@ -35,9 +35,9 @@ import uuid
 import numpy as np
 
 from services.bench.result import entry
-from services.config import load_config
 from services.deployment.cells import run_cells
 from services.deployment.collect import SERVICES_OF_CELL
+from teleop_config.cell import load_config
 
 __all__ = ["CPU_PER_TICK_TARGET_US", "ROUTER_TARGET_CORES", "bench", "cpu_seconds", "run",
            "run_point", "table"]

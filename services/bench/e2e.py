@@ -35,13 +35,13 @@ from pathlib import Path
 import numpy as np
 
 from services.bench.result import entry, percentiles_us
-from services.config import load_config
 from services.nodes import build
 from services.nodes.samples import PoseSample
 from services.transport import Transport, ZenohConfig
 from services.transport.ports import free_port
 from services.wire import StreamPublisher, pose_msg
 from sim_hw.slave_site import SLAVE_HOME_Q
+from teleop_config.cell import load_config
 from teleop_wire import SafetyState, decode
 
 __all__ = ["COMPUTE_TARGET_US", "HOP_TARGET_FACTOR", "bench", "measure"]

@@ -23,11 +23,11 @@ import time
 
 import numpy as np
 
-from services.config import load_config
 from services.nodes import build
 from services.procs.runtime import ServiceRuntime
 from services.wire import StreamPublisher, pose_msg, sample_of, torque_msg
 from sim_hw.slave_site import SLAVE_HOME_Q
+from teleop_config.cell import load_config
 from teleop_wire import PeerPose, encode
 
 __all__ = ["main"]

@@ -87,7 +87,7 @@ def _worker(role: str, variant: str, prefix: str, ports: list[int], ticks: int,
             tmp: str) -> dict:
     import zenoh
 
-    from services.transport.config import SINGLE_WORKER_RUNTIME
+    from teleop_config.transport import SINGLE_WORKER_RUNTIME
 
     os.environ["ZENOH_RUNTIME"] = SINGLE_WORKER_RUNTIME
     i, side = ROLES.index(role), ("master" if role.startswith("master") else "slave")

@@ -18,8 +18,8 @@ from __future__ import annotations
 import uuid
 
 from services.bench.result import entry
-from services.config import load_config
-from services.names import SERVICES
+from teleop_config.cell import load_config
+from teleop_config.names import SERVICES
 
 __all__ = ["TARGET_X", "bench", "measure"]
 

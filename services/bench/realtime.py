@@ -20,10 +20,10 @@ from __future__ import annotations
 import uuid
 
 from services.bench.result import entry
-from services.config import load_config
-from services.names import SERVICES
 from services.procs.realtime import rt_budget
 from services.procs.timing import loop_cores
+from teleop_config.cell import load_config
+from teleop_config.names import SERVICES
 
 __all__ = [
     "CELL_CPU_TARGET_CORES",

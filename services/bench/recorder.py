@@ -103,9 +103,9 @@ def throughput(rec, period_s: float, ticks: int, batches: int, threaded: bool, r
 
 def bench(quick: bool, context: dict) -> dict[str, dict]:
     """``{"recorder_log_rows", "recorder_throughput"}`` for :func:`services.bench.run_all`."""
-    from services.config import load_config
     from services.local import run_reference
     from sim_hw.kraft_urdf import kraft_urdf_path
+    from teleop_config.cell import load_config
 
     batches, tp_batches, repeats = (5, 20, 1) if quick else (20, 60, 3)
     ticks = TICKS_PER_BATCH

@@ -34,8 +34,8 @@ _SERVICES = ("master-hw", "master", "slave", "slave-hw")
 def run_once(ticks: int, motion: str, rrd: Path | None) -> dict:
     """One realtime run; ``{service: final dict}`` plus ``"_wall_s"``, ``"_ok"``,
     ``"_complete"`` and ``"_exit_codes"``."""
-    from services.config import load_config
     from services.orchestrator import run_cell
+    from teleop_config.cell import load_config
 
     overrides = {
         "transport.prefix": f"bench-{uuid.uuid4().hex[:10]}",

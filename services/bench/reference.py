@@ -18,8 +18,8 @@ import time
 import numpy as np
 
 from services.bench.result import entry
-from services.config import load_config
 from services.local import run_reference
+from teleop_config.cell import load_config
 
 __all__ = ["TARGET_X", "bench"]
 

@@ -28,8 +28,8 @@ from services.security.certs import init_certs
 from services.security.defaults import default_policy
 from services.security.tls import router_config, secure_client_config
 from services.transport import Transport, ZenohConfig
-from services.transport.config import validate_endpoint
 from services.transport.ports import free_port
+from teleop_config.transport import validate_endpoint
 
 __all__ = ["MODES", "OPEN_TARGET_MS", "RTT_RATIO_TARGET", "bench", "run"]
 

@@ -26,9 +26,9 @@ import time
 import numpy as np
 
 from services.bench.result import entry, percentiles_us
-from services.config import load_config
 from services.local import run_reference
 from services.nodes import build
+from teleop_config.cell import load_config
 from teleop_core.safety.states import SafetyState
 
 __all__ = ["MASTER_TARGET_US", "SLAVE_TARGET_US", "bench", "measure"]

@@ -13,7 +13,7 @@ spawns this file again as an echo peer that connects to it, and measures the rou
 
 For the paced series it also reports the pinging process's CPU per round trip
 (``getrusage``: all its threads, Zenoh's included). ``--runtime single_worker`` runs both
-processes with ``services.transport.config.SINGLE_WORKER_RUNTIME`` (``ZENOH_RUNTIME``),
+processes with ``teleop_config.transport.SINGLE_WORKER_RUNTIME`` (``ZENOH_RUNTIME``),
 ``--runtime zenoh_default`` with Zenoh's own pools; without the flag the environment decides.
 
 Usage: ``teleop bench --only zenoh``; to compare Zenoh's thread pools (the measurement behind
@@ -264,7 +264,7 @@ def main(argv: list[str] | None = None) -> None:
                              "environment's ZENOH_RUNTIME says)")
     args = parser.parse_args(argv)
     if args.runtime == "single_worker":
-        from services.transport.config import SINGLE_WORKER_RUNTIME
+        from teleop_config.transport import SINGLE_WORKER_RUNTIME
 
         os.environ["ZENOH_RUNTIME"] = SINGLE_WORKER_RUNTIME  # the echo peer inherits it
     elif args.runtime == "zenoh_default":

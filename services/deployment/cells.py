@@ -22,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 
-from services.config import with_updates
 from services.deployment.collect import SERVICES_OF_CELL, Collector
 from services.deployment.launch import (
     Proc,
@@ -36,6 +35,7 @@ from services.deployment.launch import (
 from services.deployment.topology import client_of, for_cell, router_of
 from services.transport import Transport, ZenohConfig
 from services.transport.ports import free_port
+from teleop_config.cell import with_updates
 from teleop_records.records import Records
 
 __all__ = ["CellResult", "CellsRun", "cell_names", "run_cells"]

@@ -22,10 +22,10 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from services.config import load_config
 from services.nodes import build
 from services.telemetry import RecordAssembler, decode_batch
 from services.transport import Transport
+from teleop_config.cell import load_config
 from teleop_records.records import Records
 
 __all__ = ["Collector", "CollectorProcess", "run_ticks", "telemetry_pattern"]

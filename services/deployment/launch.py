@@ -44,7 +44,7 @@ def router_argv(config_path: str | Path, name: str = "router") -> list[str]:
 
 
 def write_config(path: str | Path, config) -> Path:
-    """Write a :class:`~services.config.CellConfig` as JSON (``load_config`` reads it back)."""
+    """Write a :class:`~teleop_config.cell.CellConfig` as JSON (``load_config`` reads it back)."""
     target = Path(path)
     target.write_text(json.dumps(config.model_dump(mode="json"), indent=1))
     return target

@@ -26,9 +26,9 @@ from services.deployment.launch import (
     wait_all,
     write_config,
 )
-from services.deployment.site_config import SITE_SERVICES, SiteConfig
 from services.deployment.topology import client_of, router_of
 from services.transport import Transport
+from teleop_config.sites import SITE_SERVICES, SiteConfig
 
 __all__ = ["run_site", "site_configs"]
 

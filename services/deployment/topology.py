@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from services.config import CellConfig
+from teleop_config.cell import CellConfig
 
 __all__ = [
     "CLIENT_OVERRIDES",

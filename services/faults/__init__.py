@@ -9,15 +9,15 @@
   tick and are completed by the orchestrator's ``control`` hook
   (:func:`~services.faults.process.fault_control`).
 * The emergency stop — pressed and cleared at exact ticks
-  (:class:`~services.faults.estop_entry.EStopEntry`), acted on by both hardware services as
+  (:class:`~teleop_config.faults.estop_entry.EStopEntry`), acted on by both hardware services as
   they act on ``teleop estop``.
 
 Both kinds are entries of ``CellConfig.impairments``
-(:data:`services.faults.impairment.Impairment`, told apart by ``kind``). In lockstep every
+(:data:`teleop_config.faults.impairment.Impairment`, told apart by ``kind``). In lockstep every
 decision is a pure function of (seed, stream, message tick).
 
 The configuration imports only the model modules (``impairment``, ``models``, ``process``,
 ``estop_entry``, ``timing``), which import nothing of ``services`` but
-:mod:`services.names`; this package re-exports nothing, so importing one of them loads no
+:mod:`teleop_config.names`; this package re-exports nothing, so importing one of them loads no
 channel or plan code (docs/architecture.md, "Layers").
 """

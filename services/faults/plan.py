@@ -27,8 +27,8 @@ import math
 from dataclasses import dataclass
 from statistics import NormalDist
 
-from services.faults import models as m
 from services.faults.rng import draw_key, uniform
+from teleop_config.faults import models as m
 
 __all__ = ["Decision", "StreamPlan"]
 
@@ -59,7 +59,7 @@ class _Stage:
 
 
 class _GilbertElliott:
-    """The chain of a :class:`~services.faults.models.BurstLoss`, computed lazily by tick."""
+    """The chain of a :class:`~teleop_config.faults.models.BurstLoss`, computed lazily by tick."""
 
     def __init__(self, stage: _Stage) -> None:
         self.stage = stage

@@ -1,4 +1,4 @@
-"""Build the four nodes of a cell from its :class:`~services.config.CellConfig`.
+"""Build the four nodes of a cell from its :class:`~teleop_config.cell.CellConfig`.
 
 The reference loop and every service process call these same factories, so that they run
 identical objects with identical parameters. The controllers are teleop_core's, with their

@@ -1,12 +1,12 @@
 """The service processes: ``master-hw``, ``master``, ``slave``, ``slave-hw``, ``recorder``
-(their names: :mod:`services.names`).
+(their names: :mod:`teleop_config.names`).
 
 Each has a typed ``main(config)``; ``python -m services.run NAME --config FILE`` and
 ``teleop run NAME`` start one. They share :class:`~services.procs.runtime.ServiceRuntime`
 (transport, presence, counters, telemetry, loop timing, stop handling).
 """
 
-from services.names import SERVICES
+from teleop_config.names import SERVICES
 
 __all__ = ["required_services"]
 

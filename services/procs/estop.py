@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from services.faults.estop_entry import EStopEntry
+from teleop_config.faults.estop_entry import EStopEntry
 from teleop_wire import DecodeError, EStop, EStopState, decode
 
 __all__ = ["PEER_REPORT_MAX_AGE_S", "REPORT_EVERY_TICKS", "EStopLatch", "HardwareEStop"]

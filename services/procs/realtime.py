@@ -25,7 +25,7 @@ import logging
 import os
 import struct
 
-from services.names import SIDE_OF
+from teleop_config.names import SIDE_OF
 
 __all__ = ["RealtimeHold", "enter_realtime", "loop_priority", "rt_budget", "set_affinity",
            "site_cpus", "step_aside", "try_realtime_priority"]

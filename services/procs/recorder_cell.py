@@ -22,12 +22,12 @@ import threading
 import numpy as np
 
 from dashboards.record import lyapunov_indices, open_sink
-from services.names import SERVICES, SIDE_OF
 from services.nodes import build
 from services.procs.recorder_cells import CellRecording
 from services.telemetry import RELAY_STREAM, SERVICE_FIELDS, RecordAssembler, decode_batch
 from services.transport import KeySpace
 from services.transport.presence import PresenceWatcher
+from teleop_config.names import SERVICES, SIDE_OF
 from teleop_records.summary import lyapunov_series
 
 __all__ = ["FINAL_WAIT_S", "CellRecorder", "LiveRows"]
@@ -102,7 +102,7 @@ class CellRecorder:
         transport = rt.transport
         keys = KeySpace(transport.keys.prefix, plan.cell)
         self.live = LiveRows(config, None)
-        if config.recorder.telemetry == "relay":  # the orchestrator's copy (services/config.py)
+        if config.recorder.telemetry == "relay":  # the orchestrator's copy (teleop_config/cell.py)
             transport.subscribe(keys.key("system", RELAY_STREAM), self.live)
         else:
             transport.subscribe(f"{keys.prefix}/{keys.cell}/*/telemetry/*", self.live)

@@ -28,7 +28,7 @@ import uuid
 from dataclasses import dataclass
 from pathlib import PurePath
 
-from services.config import CellConfig, with_updates
+from teleop_config.cell import CellConfig, with_updates
 
 __all__ = ["CellRecording", "cell_config", "cell_recording_id", "cell_rrd_path",
            "other_cells_problem", "recorded_cells", "recordings"]

@@ -13,7 +13,6 @@ import signal
 import threading
 import time
 
-from services.names import EXTRA_SERVICES, SERVICES, SIDE_OF
 from services.procs.channels import channel_for
 from services.procs.inbox import Inbox
 from services.stopping import install
@@ -27,6 +26,7 @@ from services.transport.site_link import (
     socket_path,
 )
 from services.wire import StreamPublisher
+from teleop_config.names import EXTRA_SERVICES, SERVICES, SIDE_OF
 from teleop_kernels.wire import warm_up as wire_warm_up
 from teleop_wire import RejectionCounters
 

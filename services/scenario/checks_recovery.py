@@ -13,9 +13,9 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveInt, model_validator
 
-from services.faults.timing import one_of, to_ticks
 from services.scenario.assert_base import AssertionResult, Base, Window
 from services.scenario.signals import QUANTITIES, SOURCES, quantity
+from teleop_config.faults.timing import one_of, to_ticks
 
 __all__ = ["RecoversWithin", "ReengageSteps", "TransitionCount"]
 

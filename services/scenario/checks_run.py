@@ -9,8 +9,8 @@ import numpy as np
 from pydantic import Field, NonNegativeInt
 
 from services.faults.counts import DECODE_REASONS, expected_injections
-from services.names import SERVICES
 from services.scenario.assert_base import AssertionResult, Base
+from teleop_config.names import SERVICES
 
 __all__ = ["ProcessesOk", "RecordsComplete", "RejectionsMatch"]
 

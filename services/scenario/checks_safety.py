@@ -11,8 +11,8 @@ from typing import Literal
 import numpy as np
 from pydantic import NonNegativeFloat, NonNegativeInt, model_validator
 
-from services.faults.timing import one_of, to_ticks
 from services.scenario.assert_base import AssertionResult, Base
+from teleop_config.faults.timing import one_of, to_ticks
 from teleop_core.kinematics import kraft_master, slave_arm
 from teleop_core.safety.states import SafetyState
 

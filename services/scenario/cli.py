@@ -13,7 +13,7 @@ from typing import Annotated
 import typer
 
 from services.cli_choices import Clock, plain
-from services.config_bounds import MAX_RUN_TICKS
+from teleop_config.bounds import MAX_RUN_TICKS
 
 __all__ = ["scenario_app"]
 
@@ -33,7 +33,7 @@ def _fmt(value) -> str:
 
 #: Bounds of the scenario file's own numbers (services/scenario/model.py does not check
 #: them yet; a duration of ``inf`` crashed in ``cell_config``): a run's length within the
-#: longest run (services.config_bounds.MAX_RUN_TICKS), its wall-clock timeout within ten
+#: longest run (teleop_config.bounds.MAX_RUN_TICKS), its wall-clock timeout within ten
 #: times the default 600 s (beyond it a hung run goes unnoticed for hours).
 _SCENARIO_BOUNDS = {
     "max_ticks": (1, MAX_RUN_TICKS, "ticks of the longest run (an hour at 1 kHz)"),

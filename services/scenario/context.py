@@ -31,7 +31,7 @@ class Event:
 @dataclass
 class RunContext:
     scenario: object  # services.scenario.model.Scenario
-    config: object  # services.config.CellConfig
+    config: object  # teleop_config.cell.CellConfig
     run: object  # services.orchestrator.CellRun
     summary: dict
     fault_log: list[dict] = field(default_factory=list)

@@ -25,8 +25,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from services.config import load_config
 from services.local import run_reference
+from teleop_config.cell import load_config
 
 __all__ = ["BOUND_N", "STABLE_STD_N", "DelayPoint", "run_point", "sweep", "threshold_ms"]
 

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from dashboards.plots import new_figure, save_png
-from services.config import load_config
 from services.local import run_reference
 from services.scenario import load_scenario
+from teleop_config.cell import load_config
 from teleop_core.safety.states import SafetyState
 
 __all__ = ["clutch_figure", "main", "virtual_wall_figure"]

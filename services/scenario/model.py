@@ -45,11 +45,11 @@ from pydantic import (
     model_validator,
 )
 
-from services.config import CellConfig, ConfigError, load_config
-from services.faults.impairment import Impairment
 from services.faults.process import ProcessFault
 from services.scenario.assertions import Assertion
 from sim_hw.motions import MOTIONS
+from teleop_config.cell import CellConfig, ConfigError, load_config
+from teleop_config.faults.impairment import Impairment
 
 __all__ = ["Scenario", "ScenarioError", "library_names", "load_scenario", "resolve"]
 
@@ -119,7 +119,8 @@ class Scenario(BaseModel):
 
     def with_clock(self, clock: str) -> Scenario:
         """The same scenario on another clock (``teleop scenario run --clock``): impairment
-        ticks become milliseconds of wall time at the default 1 kHz (services.faults.timing)."""
+        ticks become milliseconds of wall time at the default 1 kHz
+        (teleop_config.faults.timing)."""
         if clock not in ("sim", "realtime"):
             raise ScenarioError(f"clock: must be 'sim' or 'realtime', got {clock!r}")
         return self.model_copy(update={"clock": clock})

@@ -16,13 +16,13 @@ from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from services.config import with_updates
 from services.faults.process import fault_control
 from services.orchestrator import run_cell
 from services.scenario.assertions import AssertionResult
 from services.scenario.context import RunContext
 from services.scenario.figures import figures
 from services.scenario.model import Scenario, load_scenario
+from teleop_config.cell import with_updates
 from teleop_records.summary import build_summary
 
 __all__ = ["ScenarioResult", "run_scenario", "write_result"]

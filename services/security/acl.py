@@ -24,7 +24,8 @@ from collections.abc import Iterable, Sequence
 from typing import Any
 
 from services.security.policy import AccessPolicy, Permissions, Subject
-from services.transport.keys import PRESENCE, validate_chunks
+from services.transport.keys import PRESENCE
+from teleop_config.names import validate_chunks
 
 __all__ = ["access_control_overrides", "access_control_section"]
 

@@ -30,7 +30,7 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
-from services.transport.keys import validate_chunks
+from teleop_config.names import validate_chunks
 
 __all__ = [
     "DEFAULT_IDENTITIES",

@@ -23,7 +23,8 @@ from typing import Literal
 import zenoh
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from services.transport.keys import SIDES, validate_chunks
+from services.transport.keys import SIDES
+from teleop_config.names import validate_chunks
 
 __all__ = ["AccessPolicy", "Action", "Grant", "Permissions", "Subject", "minimal_cover"]
 

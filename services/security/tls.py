@@ -27,7 +27,7 @@ from typing import Any, Literal
 from services.security.acl import access_control_overrides
 from services.security.certs import identity_paths
 from services.security.policy import AccessPolicy
-from services.transport.config import ZenohConfig, validate_endpoint
+from teleop_config.transport import ZenohConfig, validate_endpoint
 
 __all__ = [
     "router_config",

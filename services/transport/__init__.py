@@ -13,13 +13,13 @@ Public API::
 See docs/transport.md.
 """
 
-from services.transport.config import ZenohConfig, to_zenoh_config, validate_endpoint
 from services.transport.keys import SIDES, STREAMS, KeySpace, StreamKey, build_key, parse_key
 from services.transport.mailbox import FifoMailbox, LatestMailbox, Mailbox
 from services.transport.polled import PolledSubscription
 from services.transport.presence import PresenceWatcher, service_name
 from services.transport.qos import CONTROL, DEFAULT, STATUS, TELEMETRY, QosPreset, qos_for_stream
 from services.transport.session import Publisher, Subscription, Transport
+from teleop_config.transport import ZenohConfig, to_zenoh_config, validate_endpoint
 
 __all__ = [
     "CONTROL",

@@ -9,8 +9,9 @@ one network. Streams may have several chunks (``hw/joint_state``); presence toke
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
+
+from teleop_config.names import validate_chunks
 
 __all__ = [
     "PRESENCE",
@@ -20,7 +21,6 @@ __all__ = [
     "StreamKey",
     "build_key",
     "parse_key",
-    "validate_chunks",
 ]
 
 #: The sides of a cell (DESIGN.md, key expressions).
@@ -40,29 +40,6 @@ STREAMS: frozenset[str] = frozenset({JOINT_STATE, TORQUE_CMD, POSE, STATUS, TELE
 
 #: First chunk of the stream part of presence (liveliness) keys.
 PRESENCE = "presence"
-
-# A chunk is non-empty and free of Zenoh's special characters ('*', '$', '#', '?') and '/'.
-_CHUNK = re.compile(r"^[^/*$#?\s]+$")
-
-
-def validate_chunks(name: str, value: str, *, single: bool = False) -> str:
-    """Return ``value`` if it is a valid literal key part; raise ``ValueError`` naming ``name``.
-
-    ``single`` forbids '/', i.e. requires exactly one chunk (cells, sides, service names).
-    """
-    if not isinstance(value, str) or not value:
-        raise ValueError(f"{name}: must be a non-empty string, got {value!r}")
-    chunks = [value] if single else value.split("/")
-    if single and "/" in value:
-        raise ValueError(f"{name}: must not contain '/', got {value!r}")
-    for chunk in chunks:
-        if not _CHUNK.match(chunk):
-            raise ValueError(
-                f"{name}: {value!r} has an empty chunk or one of '/', '*', '$', '#', '?', "
-                "whitespace"
-            )
-    return value
-
 
 def _validate_side(side: str) -> str:
     if side not in SIDES:

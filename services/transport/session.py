@@ -14,11 +14,11 @@ from typing import Any
 
 import zenoh
 
-from services.transport.config import ZenohConfig, apply_runtime, to_zenoh_config
 from services.transport.keys import KeySpace, StreamKey, parse_key
 from services.transport.polled import PolledSubscription
 from services.transport.presence import PresenceCallback, PresenceWatcher
 from services.transport.qos import QosPreset, qos_for_stream
+from teleop_config.transport import ZenohConfig, apply_runtime, to_zenoh_config
 
 __all__ = ["Publisher", "Subscription", "Transport"]
 

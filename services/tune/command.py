@@ -11,8 +11,8 @@ from pathlib import Path
 
 from rich.console import Console
 
-from services.config import ConfigError, load_config
 from services.tune.report import DEFAULT_SAMPLES, build_report, render_report
+from teleop_config.cell import ConfigError, load_config
 
 __all__ = ["tune_command"]
 

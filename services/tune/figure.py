@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from dashboards.plots import new_figure, save_png
-from services.config import load_config
 from services.tune.blas import single_blas_thread
 from services.tune.delay_check import axis_loop
 from services.tune.plant import AXES, arm_models, axis_plant
+from teleop_config.cell import load_config
 from teleop_core.stability.delay import spectral_radius
 from teleop_core.stability.delay_margin import delay_margin
 

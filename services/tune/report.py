@@ -24,7 +24,7 @@ _STYLE = {"PASS": "bold green", "FAIL": "bold red", "INFO": "cyan"}
 
 def build_report(config, samples: int = DEFAULT_SAMPLES, config_path: str | None = None,
                  max_rtt_ms: float = 1000.0, seed: int = 0) -> dict:
-    """Every check on ``config`` (a :class:`services.config.CellConfig`)."""
+    """Every check on ``config`` (a :class:`teleop_config.cell.CellConfig`)."""
     with GravityModel.for_slave(config.slave_site) as gravity:
         master, slave = arm_models(config, gravity)
         checks = stability_relation(config)

@@ -9,7 +9,7 @@ import re
 import numpy as np
 import pytest
 
-from services.config import ConfigError, load_config
+from teleop_config.cell import ConfigError, load_config
 from tests.support.config_samples import FULL, with_value
 
 
@@ -171,7 +171,7 @@ def test_normal_scheduling_can_be_written_in_toml_and_the_environment(tmp_path, 
 def test_derived_configs_are_validated_again():
     from pydantic import ValidationError
 
-    from services.config import with_updates
+    from teleop_config.cell import with_updates
 
     cfg = load_config(environ={})
     with pytest.raises(ValidationError, match="cell"):
@@ -186,7 +186,7 @@ def test_the_full_config_has_every_kind_of_impairment():
     """A new kind of impairment (services.faults) belongs in FULL: its fields need bounds."""
     import typing
 
-    from services.faults.impairment import Impairment
+    from teleop_config.faults.impairment import Impairment
 
     union = typing.get_args(Impairment)[0]
     kinds = {m.model_fields["kind"].default for m in typing.get_args(union)}
@@ -195,8 +195,8 @@ def test_the_full_config_has_every_kind_of_impairment():
 
 @pytest.mark.slow
 def test_every_numeric_field_has_a_bound():
-    from services import config_bounds
-    from services.config import CellConfig
+    from teleop_config import bounds as config_bounds
+    from teleop_config.cell import CellConfig
 
     cfg = load_config(overrides=FULL, environ={})
     own = {f"run.{name}" for name in CellConfig.model_fields["run"].annotation.model_fields}

@@ -19,9 +19,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from services import config_bounds
 from services.cli import app
-from services.config import load_config
+from teleop_config import bounds as config_bounds
+from teleop_config.cell import load_config
 from tests.support.config_samples import FULL, nested
 
 FUZZ = settings(max_examples=50, deadline=None, derandomize=True,

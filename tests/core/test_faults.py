@@ -9,14 +9,15 @@ import time
 import numpy as np
 import pytest
 
-from services.config import ConfigError, load_config
 from services.faults import process as process_faults
 from services.faults.channel import LOST, build_channel, corrupt_payload, framing_bits, header_tick
 from services.faults.counts import expected_injections
-from services.faults.models import BurstLoss, Corrupt, Duplicate, Jitter, Loss, RateLimit
 from services.faults.plan import StreamPlan
 from services.faults.rng import draw_key, uniform, uniforms
 from services.procs.inbox import Inbox
+from teleop_config.cell import ConfigError, load_config
+from teleop_config.faults.models import BurstLoss, Corrupt, Duplicate, Jitter, Loss, RateLimit
+from teleop_config.faults.process import Kill
 from teleop_wire import (
     DecodeError,
     PeerPose,
@@ -249,7 +250,7 @@ def test_process_fault_fires_once_and_not_in_a_restarted_process(monkeypatch):
     sent = []
     monkeypatch.setattr(process_faults, "GRACE_S", 0.0)
     monkeypatch.setattr(process_faults.os, "kill", lambda pid, sig: sent.append(sig))
-    entries = [process_faults.Kill(service="master", at_tick=100)]
+    entries = [Kill(service="master", at_tick=100)]
     trigger = process_faults.trigger_for(entries, "master/hw/joint_state", "master", 1000.0)
     assert process_faults.trigger_for(entries, "slave/pose", "master", 1000.0) is None
     for tick in (98, 99, 100, 101):

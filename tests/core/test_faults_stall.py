@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import pytest
 
-from services.config import ConfigError, load_config
 from services.faults import channel as channel_module
 from services.faults.channel import build_channel, header_tick
 from services.faults.counts import expected_injections
-from services.faults.models import Stall
 from services.faults.plan import StreamPlan
+from teleop_config.cell import ConfigError, load_config
+from teleop_config.faults.models import Stall
 from tests.core.test_faults import STREAM, Collect, config_with, pose_bytes
 
 

@@ -16,8 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from services.config import load_config
 from services.nodes import build
+from teleop_config.cell import load_config
 from teleop_core.control import MasterController, SlaveController
 from teleop_core.control.joint_impedance import JointImpedance
 from teleop_core.control.pose import PoseTwist

@@ -7,10 +7,12 @@ import ast
 import sys
 from pathlib import Path
 
+import pytest
+
 #: The repository: the nearest parent holding pyproject.toml (wherever this file is moved).
 ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").exists())
-PACKAGES = ("teleop_core", "teleop_wire", "teleop_kernels", "sim_hw", "teleop_records", "services",
-            "dashboards")
+PACKAGES = ("teleop_core", "teleop_wire", "teleop_kernels", "sim_hw", "teleop_records",
+            "teleop_config", "services", "dashboards")
 
 
 def _module(path: Path) -> str:
@@ -68,6 +70,18 @@ def _closure(start: str) -> set[str]:
     return seen
 
 
+#: docs/architecture.md's chain, lowest first: a package imports only those before it.
+CHAIN = ("teleop_core", "teleop_wire", "teleop_kernels", "sim_hw", "teleop_records",
+         "teleop_config", "dashboards", "services")
+
+
+def test_every_import_points_down_the_chain():
+    rank = {pkg: i for i, pkg in enumerate(CHAIN)}
+    up = {(name, d) for name, deps in IMPORTS.items() for d in deps
+          if rank[d.split(".")[0]] > rank[name.split(".")[0]]}
+    assert up == set()
+
+
 def test_the_core_imports_no_other_package_of_the_project():
     for name, deps in IMPORTS.items():
         if _in(name, "teleop_core"):
@@ -87,23 +101,23 @@ def test_of_the_kernels_only_the_compiled_decode_checks_read_the_wire_protocol()
     assert readers == {"teleop_kernels.wire"}
 
 
-def test_the_leaf_imports_neither_services_nor_dashboards():
+@pytest.mark.parametrize("leaf", ["teleop_records", "teleop_config"])
+def test_the_leaves_import_neither_services_nor_dashboards(leaf):
     for name, deps in IMPORTS.items():
-        if _in(name, "teleop_records"):
+        if _in(name, leaf):
             assert not {d for d in deps if _in(d, "services") or _in(d, "dashboards")}, name
 
 
-def test_dashboards_reads_only_the_cell_config_of_services():
+def test_dashboards_imports_nothing_of_services():
     found = {(name, d) for name, deps in IMPORTS.items() if _in(name, "dashboards")
              for d in deps if _in(d, "services")}
-    assert found == {("dashboards.readback", "services.config")}
+    assert found == set()
 
 
-def test_the_cell_config_never_loads_dashboards_or_the_processes():
-    loaded = _closure("services.config")
-    assert not {m for m in loaded if _in(m, "dashboards")}
-    assert not {m for m in loaded if _in(m, "services.procs")}
-    assert not {m for m in loaded if _in(m, "services.bench")}
+def test_the_cell_config_loads_neither_services_nor_dashboards():
+    loaded = _closure("teleop_config.cell")
+    assert not {m for m in loaded if _in(m, "dashboards") or _in(m, "services")}
+    assert {"teleop_core", "sim_hw", "teleop_records"} <= {m.split(".")[0] for m in loaded}
 
 
 def test_faults_do_not_import_the_processes():

@@ -18,10 +18,10 @@ import time
 import numpy as np
 import pytest
 
-from services.config import ConfigError, load_config
 from services.procs.realtime import hold_cpu_dma_latency, loop_priority, site_cpus
 from services.procs.timing import STAGE_WARMUP_TICKS, LoopStats, StageCpu
 from services.telemetry import RecordAssembler, TelemetryWriter, decode_batch
+from teleop_config.cell import ConfigError, load_config
 
 
 def _run(**overrides):

@@ -166,8 +166,8 @@ def test_records_complete_in_realtime_compares_rows_received_with_rows_produced(
     runs are `teleop scenario run NAME --clock realtime` (docs/faults.md)."""
     from types import SimpleNamespace
 
-    from services.config import load_config
     from services.scenario.checks_run import RecordsComplete
+    from teleop_config.cell import load_config
 
     def ctx(rows, produced, clock="realtime", complete=False, n=100):
         finals = {k: {"loop": {"ticks": v}} for k, v in produced.items()}
@@ -209,7 +209,7 @@ def _stand_in(clock: str, age_s):
 
     import numpy as np
 
-    from services.config import load_config
+    from teleop_config.cell import load_config
 
     records = _Records({"age_s": np.asarray(age_s, dtype=float)})
     return SimpleNamespace(config=load_config(None, {"run.clock": clock}), n=records.n,
@@ -259,8 +259,8 @@ def test_rejections_are_expected_only_for_the_ticks_the_sender_sent():
 
     import numpy as np
 
-    from services.config import load_config
     from services.scenario.checks_run import RejectionsMatch
+    from teleop_config.cell import load_config
 
     dup = {"kind": "duplicate", "stream": "master/pose", "probability": 1.0}
     hold = {"kind": "reorder", "stream": "master/pose", "probability": 1.0, "by_ticks": 3,

@@ -133,7 +133,7 @@ def test_default_policy_matches_the_cell_roles() -> None:
 def test_default_policy_covers_the_keys_of_the_service_processes() -> None:
     """The naming of services/procs: presence <side>/presence/<name>, telemetry
     <side>/telemetry/<name>, the recorder reading */telemetry/*."""
-    from services.names import EXTRA_SERVICES, SERVICES, SIDE_OF
+    from teleop_config.names import EXTRA_SERVICES, SERVICES, SIDE_OF
 
     p = default_policy()
     for name in SERVICES + EXTRA_SERVICES:

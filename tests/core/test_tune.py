@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from rich.console import Console
 
-from services.config import load_config
 from services.tune import find_check, render_report, tune_command
 from services.tune.delay_check import PASSIVE, configured_rtt_ticks
 from services.tune.plant import arm_models, axis_plant
+from teleop_config.cell import load_config
 
 SAMPLES = 20
 

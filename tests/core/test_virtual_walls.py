@@ -7,8 +7,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from services.config import load_config
 from services.scenario.checks_zones import VirtualWall, binned_means
+from teleop_config.cell import load_config
 from teleop_core.control.virtual_walls import constrained_target, wall_force
 from teleop_core.poses import PoseTwist
 from teleop_core.zones import ZonesConfig

@@ -11,10 +11,10 @@ import pytest
 from typer.testing import CliRunner
 
 from services.cli import app
-from services.config import load_config
 from services.deployment.launch import spawn, write_config
 from services.security import init_certs
 from services.transport.ports import free_port
+from teleop_config.cell import load_config
 from tests.support.configs import unique_prefix
 
 pytestmark = pytest.mark.timeout(120)

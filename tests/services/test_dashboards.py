@@ -18,9 +18,9 @@ from dashboards.blueprint import teleop_blueprint
 from dashboards.cli import register
 from dashboards.readback import load_recording
 from dashboards.report import find_rrd, replay, report
-from services.config import load_config
 from services.procs.recorder_reference import record_reference
 from services.transport.ports import free_port
+from teleop_config.cell import load_config
 from teleop_records.summary import build_summary
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

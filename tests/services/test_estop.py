@@ -16,11 +16,11 @@ import time
 import numpy as np
 import pytest
 
-from services.config import load_config
 from services.orchestrator import run_cell
 from services.procs.estop import EStopLatch
 from services.transport import Transport, ZenohConfig
 from services.wire import StreamPublisher
+from teleop_config.cell import load_config
 from teleop_wire import DecodeError, EStop, EStopState, decode, encode
 from tests.support.configs import unique_prefix
 

@@ -250,7 +250,7 @@ def test_forged_headers_in_a_running_cell_change_nothing(stream, receiver, monke
     forged target), the run completes."""
 
     from services import orchestrator
-    from services.config import load_config
+    from teleop_config.cell import load_config
 
     ticks = 1200
     # The torque stream on Zenoh, as between two machines (on the site link it never

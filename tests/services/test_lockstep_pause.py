@@ -20,10 +20,10 @@ import time
 
 import pytest
 
-from services.config import load_config
 from services.deployment.cells import run_cells
 from services.deployment.topology import LOCKSTEP_OVERRIDES
 from services.local import run_reference
+from teleop_config.cell import load_config
 from tests.support.configs import unique_prefix
 
 pytestmark = pytest.mark.timeout(240)

@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import pytest
 
-from services.config import load_config
-from services.faults.models import Corrupt
 from services.orchestrator import run_cell
 from services.run import EXIT_STUCK
+from teleop_config.cell import load_config
+from teleop_config.faults.models import Corrupt
 from tests.support.configs import unique_prefix
 
 

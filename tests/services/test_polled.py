@@ -120,8 +120,8 @@ def test_inbox_decodes_on_take_and_counts_a_remote_empty_payload(pair):
 
 
 def test_inbox_wait_times_out_through_the_waker_and_is_woken_by_a_late_delivery(pair):
-    from services.config import load_config
     from services.faults.channel import build_channel
+    from teleop_config.cell import load_config
 
     a, b = pair
     key = b.key("slave", "hw/torque_cmd")

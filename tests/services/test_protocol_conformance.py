@@ -17,9 +17,9 @@ import zlib
 
 import pytest
 
-from services.config import load_config
 from services.orchestrator import run_cell
 from services.transport import Transport, ZenohConfig
+from teleop_config.cell import load_config
 from tests.support.configs import unique_prefix
 
 HEADER = struct.Struct("<2sBBB3sQqQ32s")  # §3: 64 bytes

@@ -7,8 +7,8 @@ import pytest
 
 from dashboards.readback import load_recording, verify_rrd
 from dashboards.recorder import paths
-from services.config import load_config
 from services.orchestrator import run_cell
+from teleop_config.cell import load_config
 from teleop_records.summary import build_summary
 from tests.support.configs import unique_prefix
 
@@ -48,8 +48,8 @@ def test_a_cells_recorder_takes_the_orchestrators_relay_of_the_telemetry():
     """Each loop sends every telemetry batch once: to the orchestrator, which relays it to
     the recorder it started (the recording test above runs through that relay). A recorder
     started on its own (``teleop up``) subscribes to the services directly."""
-    from services.config import load_config
     from services.orchestrator import _service_config
+    from teleop_config.cell import load_config
 
     config = load_config()
     assert config.recorder.telemetry == "direct"

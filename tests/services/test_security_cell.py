@@ -23,11 +23,11 @@ import numpy as np
 import pytest
 
 from dashboards.readback import load_recording
-from services.config import load_config
 from services.local import run_reference
-from services.names import EXTRA_SERVICES, SERVICES
 from services.security import default_policy, init_certs, tls_endpoint, tls_identity_overrides
 from services.transport import Transport, ZenohConfig
+from teleop_config.cell import load_config
+from teleop_config.names import EXTRA_SERVICES, SERVICES
 from tests.support.configs import unique_prefix
 from tests.support.security_peer import REPO_ROOT, SecurityPeer
 from tests.support.transport_fixtures import EVENT_TIMEOUT_S, free_port

@@ -75,10 +75,10 @@ def test_both_realtime_hardware_loops_run_on_one_epoch():
     """Real processes: the two hardware services start at different moments (their
     pybullet worlds take different times to build) and still report the same epoch, run
     every tick from 0 and see every row arrive."""
-    from services.config import load_config
     from services.orchestrator import run_cell
     from services.procs.control import STAGES as CONTROL_STAGES
     from services.procs.hw import STAGES as HW_STAGES
+    from teleop_config.cell import load_config
 
     config = load_config(overrides={
         "transport.prefix": unique_prefix(), "run.clock": "realtime",

@@ -16,11 +16,11 @@ import uuid
 import numpy as np
 import pytest
 
-from services.config import load_config
 from services.procs.inbox import Inbox
 from services.procs.runtime import ServiceRuntime
 from services.transport.site_link import SiteLinkPublisher, SiteLinkSource, socket_path
 from services.wire import StreamPublisher, torque_msg
+from teleop_config.cell import load_config
 from teleop_wire import RejectionCounters, TorqueCommand
 from tests.support.configs import unique_prefix
 from tests.support.transport_fixtures import EVENT_TIMEOUT_S

@@ -8,9 +8,9 @@ import sys
 
 import pytest
 
-from services.config import load_config
 from services.deployment.sites import site_configs
 from services.transport.ports import free_port
+from teleop_config.cell import load_config
 from tests.support.configs import unique_prefix
 
 pytestmark = pytest.mark.timeout(240)

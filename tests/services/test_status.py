@@ -13,10 +13,10 @@ import sys
 import numpy as np
 import pytest
 
-from services.config import load_config
 from services.orchestrator import run_cell
 from services.status import StatusBoard
 from services.telemetry import LOOP_FIELD, TelemetryBatch
+from teleop_config.cell import load_config
 from teleop_core.safety.states import SafetyState
 from tests.support.configs import unique_prefix
 

@@ -14,13 +14,13 @@ import time
 
 import pytest
 
-from services.config import load_config, with_updates
 from services.deployment.launch import spawn, write_config
-from services.names import EXTRA_SERVICES, SERVICES
 from services.orchestrator import run_cell
 from services.stopping import STOP_GRACE_S
 from services.transport import Transport
 from services.transport.ports import free_port
+from teleop_config.cell import load_config, with_updates
+from teleop_config.names import EXTRA_SERVICES, SERVICES
 from tests.support.configs import unique_prefix
 
 pytestmark = pytest.mark.timeout(180)
@@ -127,7 +127,7 @@ def test_every_service_waiting_for_its_peers_stops_within_the_bound(tmp_path, si
         procs = {n: spawn(n, [sys.executable, "-m", "services.run", n, "--config", str(path)])
                  for n in names}
         try:
-            from services.names import SIDE_OF
+            from teleop_config.names import SIDE_OF
 
             assert presence.wait_for([f"{SIDE_OF[n]}/{n}" for n in names], 90), {
                 n: p.tail() for n, p in procs.items()}

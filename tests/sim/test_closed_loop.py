@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.config import load_config
 from services.local import run_reference
+from teleop_config.cell import load_config
 from teleop_core.metrics import compute_metrics
 from teleop_core.safety.states import SafetyState
 from teleop_records.summary import build_summary, lyapunov_series, metrics_context

@@ -9,10 +9,10 @@ from collections import deque
 import numpy as np
 import pytest
 
-from services.config import load_config
 from services.local import _DelayLine
 from services.nodes import build
 from services.wire import StreamPublisher, torque_msg
+from teleop_config.cell import load_config
 from teleop_core.control.joint_impedance import JointImpedance, task_impedance
 from teleop_core.control.pose import PoseTwist
 from teleop_core.control.slave import SlaveController

@@ -27,8 +27,8 @@ def test_the_reference_holds_each_pose_for_one_period():
     and the demo's first two seconds stay within their bounds."""
     import numpy as np
 
-    from services.config import load_config
     from services.local import run_reference
+    from teleop_config.cell import load_config
     from teleop_core.safety.states import SafetyState
 
     cfg = load_config(None, {"run": {"pose_period_ticks": 4, "max_ticks": 2000}}, environ={})

@@ -18,8 +18,8 @@ from rerun.chunk import RrdReader
 from dashboards.readback import load_recording, verify_rrd
 from dashboards.record import APPLICATION_ID
 from dashboards.recorder import paths
-from services.config import load_config
 from services.procs.recorder_reference import record_reference
+from teleop_config.cell import load_config
 from teleop_core.metrics import compute_metrics, engaged_mask
 from teleop_records.summary import build_summary, metrics_context
 

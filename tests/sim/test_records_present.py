@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.config import load_config
 from services.local import run_reference
 from services.telemetry import SERVICE_FIELDS, RecordAssembler, TelemetryBatch
+from teleop_config.cell import load_config
 from teleop_records.summary import build_summary
 
 

@@ -14,10 +14,10 @@ import time
 import uuid
 from pathlib import Path
 
-from services.config import load_config
 from services.deployment.collect import Collector, CollectorProcess, telemetry_pattern
 from services.deployment.launch import Proc, spawn, write_config
 from services.deployment.topology import client_of
+from teleop_config.cell import load_config
 
 ROOT = Path(__file__).resolve().parents[2]
 SERVICES = ("master-hw", "master", "slave", "slave-hw")

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import uuid
 
-from services.config import CellConfig, load_config
 from services.deployment.topology import LOCKSTEP_OVERRIDES
+from teleop_config.cell import CellConfig, load_config
 
 
 def unique_prefix() -> str:

@@ -20,7 +20,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-from services.config import load_config
 from services.deployment.collect import Collector, CollectorProcess, telemetry_pattern
 from services.deployment.launch import (
     Proc,
@@ -33,6 +32,7 @@ from services.deployment.launch import (
 )
 from services.deployment.topology import client_of, router_of
 from services.local import run_reference
+from teleop_config.cell import load_config
 from tests.support.netns import Hosts
 
 __all__ = ["PORT", "TwoSites"]

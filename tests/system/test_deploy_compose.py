@@ -28,8 +28,8 @@ import typer.main
 from typer.testing import CliRunner
 
 from services.cli import app
-from services.config import load_config
-from services.names import EXTRA_SERVICES, SERVICES
+from teleop_config.cell import load_config
+from teleop_config.names import EXTRA_SERVICES, SERVICES
 from tests.support.netns import Hosts, netns_unavailable
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -26,13 +26,13 @@ import numpy as np
 import pytest
 
 from dashboards.readback import load_recording, verify_rrd
-from services.config import ConfigError
 from services.deployment.cells import cell_names, run_cells
 from services.local import run_reference
 from services.orchestrator import run_cell
 from services.procs.recorder_cell import LiveRows
 from services.procs.recorder_cells import recordings
 from services.telemetry import TelemetryBatch
+from teleop_config.cell import ConfigError
 from tests.support.configs import cell_config
 
 pytestmark = pytest.mark.timeout(300)

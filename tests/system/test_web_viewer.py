@@ -23,9 +23,9 @@ from dashboards.record import APPLICATION_ID
 from dashboards.recorder import paths
 from dashboards.recorder.scene import ARM_COLOURS
 from dashboards.report import replay
-from services.config import load_config
 from services.procs.recorder_reference import record_reference
 from services.transport.ports import free_port
+from teleop_config.cell import load_config
 from teleop_records.sink_config import SinkConfig
 from tests.support.browser import Browser, BrowserError, chromium_executable
 

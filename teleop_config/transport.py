@@ -18,7 +18,7 @@ from typing import Any, Literal
 import zenoh
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from services.transport.keys import validate_chunks
+from teleop_config.names import validate_chunks
 
 __all__ = ["ENDPOINT_PROTOCOLS", "SINGLE_WORKER_RUNTIME", "ZenohConfig", "apply_runtime",
            "to_zenoh_config", "validate_endpoint"]

@@ -3,7 +3,7 @@
 Each names its ``stream`` (``"master/pose"`` is what the master publishes and the slave
 receives; ``"slave/pose"`` the other direction; any ``<side>/<stream>`` works), optionally
 the receiving ``receivers`` (default: every subscriber of the stream), an active interval
-(:class:`~services.faults.timing.Timed`) and a ``seed``. Decisions are pure functions of
+(:class:`~teleop_config.faults.timing.Timed`) and a ``seed``. Decisions are pure functions of
 (seed, stream, message tick): see :mod:`services.faults.plan` for the distributions.
 """
 
@@ -20,8 +20,8 @@ from pydantic import (
     model_validator,
 )
 
-from services.faults.timing import Timed, one_of
-from services.names import SERVICES
+from teleop_config.faults.timing import Timed, one_of
+from teleop_config.names import SERVICES
 
 __all__ = [
     "STREAM_KINDS",

@@ -1,14 +1,14 @@
 """The two sites' routers in a cell file: the ``[sites.operator]`` and ``[sites.remote]``
 tables (``teleop up --site``, :mod:`services.deployment.sites`).
 
-A leaf: ``services.config`` imports it; it imports only the transport's endpoint check.
+A leaf: ``teleop_config.cell`` imports it; it imports only the transport's endpoint check.
 """
 
 from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from services.transport.config import validate_endpoint
+from teleop_config.transport import validate_endpoint
 
 __all__ = ["SITE_SERVICES", "SiteConfig", "SitesConfig"]
 

@@ -6,7 +6,7 @@ transport. Loaded from a TOML file, then overridden by environment variables
 (``TELEOP__RUN__DELAY_TICKS=5``: double underscore between section and field) and CLI flags.
 Unknown fields are errors, and every error names its field. Every number is finite and
 within a bound that means something: this module's own fields say theirs where they are
-declared, the sections of other packages are bounded by :mod:`services.config_bounds` over
+declared, the sections of other packages are bounded by :mod:`teleop_config.bounds` over
 the assembled config.
 
 Derived configs (``with_updates``) are validated again: ``model_copy(update=...)`` would
@@ -31,16 +31,15 @@ from pydantic import (
     model_validator,
 )
 
-from services import config_bounds
-from services.config_bounds import MAX_RUN_TICKS, MAX_WAIT_S
-from services.deployment.site_config import SitesConfig
-from services.faults.impairment import Impairment
-from services.names import EXTRA_SERVICES, SERVICES
-from services.transport import ZenohConfig
-from services.transport.keys import validate_chunks
 from sim_hw.master_site import MasterSiteConfig
 from sim_hw.motions import MOTIONS
 from sim_hw.slave_site import SlaveSiteConfig
+from teleop_config import bounds as config_bounds
+from teleop_config.bounds import MAX_RUN_TICKS, MAX_WAIT_S
+from teleop_config.faults.impairment import Impairment
+from teleop_config.names import EXTRA_SERVICES, SERVICES, validate_chunks
+from teleop_config.sites import SitesConfig
+from teleop_config.transport import ZenohConfig
 from teleop_core.control.config import ControlConfig
 from teleop_core.mapping import MappingConfig
 from teleop_core.safety.state_machine import SafetyConfig
@@ -246,10 +245,10 @@ class CellConfig(BaseModel):
     slave_site: SlaveSiteConfig = Field(default_factory=SlaveSiteConfig)
     transport: ZenohConfig = Field(default_factory=ZenohConfig)
     recorder: RecorderConfig = Field(default_factory=RecorderConfig)
-    #: The two sites' routers (``teleop up --site``; services.deployment.site_config).
+    #: The two sites' routers (``teleop up --site``; teleop_config.sites).
     sites: SitesConfig = Field(default_factory=SitesConfig)
     #: Network impairments and process faults (services.faults; bounded by
-    #: services.config_bounds: ticks within the longest run, delays within a minute).
+    #: teleop_config.bounds: ticks within the longest run, delays within a minute).
     impairments: list[Impairment] = Field(default_factory=list)
 
     @field_validator("cell")
@@ -323,7 +322,7 @@ class CellConfig(BaseModel):
     @model_validator(mode="after")
     def _bounded(self) -> CellConfig:
         """Every float finite, every field of the other packages' sections within its
-        bound (services.config_bounds)."""
+        bound (teleop_config.bounds)."""
         problems = config_bounds.check(self)
         if problems:
             raise ValueError("\n".join(problems))

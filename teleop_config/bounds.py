@@ -1,5 +1,5 @@
 """Bounds of the configuration fields that live in other packages' models, checked over the
-assembled :class:`services.config.CellConfig`.
+assembled :class:`teleop_config.cell.CellConfig`.
 
 The section models (``teleop_core``, ``sim_hw``, ``services.faults``, ``teleop_records``)
 check their own types and signs; what they do not check is done here, once, over the whole
@@ -288,7 +288,7 @@ def leaves(value, path: str = "") -> Iterator[tuple[str, Any]]:
 
 
 #: Subtrees whose numbers belong to someone else (Zenoh checks its own configuration) or
-#: that :class:`services.config` bounds itself: only finiteness is checked there.
+#: that :class:`teleop_config.cell` bounds itself: only finiteness is checked there.
 _OWN = ("transport.json5_overrides.", "run.", "recorder.batch_ticks", "recorder.recording_id",
         "recorder.sinks.rrd_path", "cell", "transport.")
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from services.faults.timing import Timed
+from teleop_config.faults.timing import Timed
 
 __all__ = ["EStopEntry"]
 

@@ -1,4 +1,4 @@
-"""A configuration written as TOML that :func:`services.config.load_config` reads back.
+"""A configuration written as TOML that :func:`teleop_config.cell.load_config` reads back.
 
 ``teleop config show`` prints this: a file a user can paste, edit and pass to ``--config``.
 Sections become tables (``[run]``, ``[control.gains.master]``), lists of sections arrays of
@@ -22,7 +22,7 @@ _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 
 
 def dumps(config: BaseModel) -> str:
-    """``config`` (a :class:`~services.config.CellConfig`) as TOML text."""
+    """``config`` (a :class:`~teleop_config.cell.CellConfig`) as TOML text."""
     lines: list[str] = []
     _table(config, [], lines)
     return "\n".join(lines).strip() + "\n"

@@ -10,8 +10,8 @@ from typing import Annotated
 
 from pydantic import Field
 
-from services.faults.estop_entry import EStopEntry
-from services.faults.models import (
+from teleop_config.faults.estop_entry import EStopEntry
+from teleop_config.faults.models import (
     Blackout,
     BurstLoss,
     Corrupt,
@@ -23,7 +23,7 @@ from services.faults.models import (
     Reorder,
     Stall,
 )
-from services.faults.process import Freeze, Kill, Restart
+from teleop_config.faults.process import Freeze, Kill, Restart
 
 __all__ = ["Impairment"]
 
