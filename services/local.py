@@ -7,21 +7,26 @@ networked services reproduce exactly in ``--clock sim``.
 
 Order of one tick k: both hardware states of tick k are read; each controller takes the
 newest peer sample of tick ≤ k − d; both torques are applied for one control period. Poses
-cross every ``run.pose_period_ticks`` ticks (:mod:`services.nodes.pose_schedule`).
+cross every ``run.pose_period_ticks`` ticks (:mod:`services.nodes.pose_schedule`). A pose
+stream that ``impairments`` name crosses as the networked cell carries it — packed, through
+the receiver's fault channel, decoded, filtered and counted (:mod:`services.pose_links`) —
+so that a scenario of network impairments runs here as it runs in processes (``teleop
+scenario run --in-process``); process faults and e-stop presses need the processes.
 """
 
 from __future__ import annotations
 
 import time
-from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from services.nodes import build
 from services.nodes.pose_schedule import PoseSchedule
-from services.nodes.samples import ControllerOutput, PoseSample
+from services.nodes.samples import ControllerOutput
+from services.pose_links import link_of
 from sim_hw.motions import Motion
 from teleop_records.records import Records, Transition, passivity_row
+from teleop_wire import RejectionCounters
 
 __all__ = ["ReferenceRun", "record_tick", "run_reference"]
 
@@ -31,6 +36,8 @@ class ReferenceRun:
     records: Records
     compute_ns: dict[str, list[int]]
     wall_s: float
+    #: Each controller's rejection counters (of its impaired pose stream; else all zero).
+    counters: dict[str, RejectionCounters] = field(default_factory=dict)
 
 
 def record_tick(rec: Records, k: int, master_arm, slave_state, out_m, out_s) -> None:
@@ -64,23 +71,6 @@ def record_tick(rec: Records, k: int, master_arm, slave_state, out_m, out_s) -> 
             rec.transitions.append(Transition(k, side, out.decision.transition))
 
 
-class _DelayLine:
-    """Samples become visible ``delay`` ticks after they were produced."""
-
-    def __init__(self, delay: int) -> None:
-        self.delay = delay
-        self._queue: deque[PoseSample] = deque()
-        self.latest: PoseSample | None = None
-
-    def push(self, sample: PoseSample) -> None:
-        self._queue.append(sample)
-
-    def at(self, tick: int) -> PoseSample | None:
-        while self._queue and self._queue[0].tick <= tick - self.delay:
-            self.latest = self._queue.popleft()
-        return self.latest
-
-
 def run_reference(
     config,
     motion: Motion | None = None,
@@ -95,7 +85,9 @@ def run_reference(
     period = master_arm.arm.control_period_s
     n = config.run.max_ticks or motion.ticks(period)
     rec = Records(n, master_arm.arm.dof, slave_arm.arm.dof)
-    to_slave, to_master = _DelayLine(config.run.delay_ticks), _DelayLine(config.run.delay_ticks)
+    counters = {"master": RejectionCounters(), "slave": RejectionCounters()}
+    to_slave = link_of(config, "master", "slave", counters["slave"])
+    to_master = link_of(config, "slave", "master", counters["master"])
     schedule = PoseSchedule.of(config)
     compute = {"master": [], "slave": []}
     clock = time.perf_counter_ns
@@ -109,8 +101,8 @@ def run_reference(
         compute["master"].append(t1 - t)
         compute["slave"].append(clock() - t1)
         if schedule.due(k):
-            to_slave.push(out_m.pose_out)
-            to_master.push(out_s.pose_out)
+            to_slave.push(out_m.pose_out, to_master.used)
+            to_master.push(out_s.pose_out, to_slave.used)
         master_arm.apply(out_m.tau)
         slave_arm.apply(out_s.tau)
         record_tick(rec, k, master_arm, ss, out_m, out_s)
@@ -118,4 +110,4 @@ def run_reference(
             on_tick(k, out_m, out_s)
     for node in (master_arm, slave_arm):
         node.arm.close()
-    return ReferenceRun(rec, compute, time.perf_counter() - t0)
+    return ReferenceRun(rec, compute, time.perf_counter() - t0, counters)

@@ -19,10 +19,10 @@ from __future__ import annotations
 import logging
 import time
 
-from services.faults.channel import LOST
 from services.nodes import build
 from services.nodes.pose_schedule import PoseSchedule
 from services.procs import required_services
+from services.procs.peer_buffer import PeerBuffer
 from services.procs.realtime import enter_realtime
 from services.procs.runtime import ServiceRuntime
 from services.procs.site_clock import RealtimeAge
@@ -42,57 +42,6 @@ log = logging.getLogger(__name__)
 #: the telemetry row.
 STAGES = ("wait", "peer", "node", "torque", "pose", "report")
 WAIT, PEER, NODE, TORQUE, POSE, REPORT = range(len(STAGES))
-
-
-class _PeerBuffer:
-    """Received peer poses by tick; ``at(tick)`` is the newest one of tick ≤ ``tick``.
-
-    ``newest_tick`` is the newest tick received (−1 before any: at start-up both sides are
-    in step). A controller waits for the pose of tick T only while the peer is in step
-    (``newest_tick ≥ T − 1``): after a gap (a dead or restarted peer) it proceeds, and it
-    waits again as soon as the peer's poses catch up.
-    """
-
-    def __init__(self, inbox, counters=None, max_age_ticks: int | None = None) -> None:
-        self.inbox = inbox
-        self._pending: list = []
-        self.latest = None  # (rx_ns, msg)
-        self.newest_tick = -1
-        self.lagging = False
-        self.counters = counters
-        self.max_age_ticks = max_age_ticks
-        self.now_tick = 0
-
-    def pull(self) -> None:
-        """Take what arrived; in lockstep a pose already older than the watchdog's limit
-        when it arrives is dropped and counted as ``stale`` (it could only mislead)."""
-        for item in self.inbox.drain():
-            tick = item[1].tick
-            if self.max_age_ticks is not None and self.now_tick - tick > self.max_age_ticks:
-                if self.counters is not None:
-                    self.counters.add("stale")
-                continue
-            self.newest_tick = max(self.newest_tick, tick)
-            self.lagging = False
-            if item[2] < LOST:  # a lost message (never visible) only tells that the peer moved on
-                self._pending.append(item)
-
-    def at(self, tick: int):
-        """Newest sample visible at ``tick``: its tick plus its channel delay ≤ ``tick``."""
-        keep = []
-        for item in self._pending:
-            if item[1].tick + item[2] <= tick:
-                if self.latest is None or item[1].tick >= self.latest[1].tick:
-                    self.latest = item
-            else:
-                keep.append(item)
-        self._pending = keep
-        return self.latest
-
-    def has(self, tick: int) -> bool:
-        """Something of tick ≥ ``tick`` arrived (delivered, delayed or lost)."""
-        return self.newest_tick >= tick
-
 
 
 class _Resender:
@@ -139,7 +88,7 @@ def _wait_joint_state(rt, inbox, tick, hw_name, lockstep: bool, resender: _Resen
     return None
 
 
-def _wait_peer(rt, peers: _PeerBuffer, tick: int, peer_name: str, resender: _Resender,
+def _wait_peer(rt, peers: PeerBuffer, tick: int, peer_name: str, resender: _Resender,
                period: int = 1):
     """Lockstep: wait until the peer pose of ``tick`` (a tick the peer sends at) is here,
     the peer is gone, or late; only while the peer is in step (its pose of the send tick
@@ -176,7 +125,7 @@ def main(config, name: str) -> int:
     schedule = PoseSchedule.of(config)
     period_ns = round(1e9 / config.run.rate_hz)
     joint_inbox = rt.inbox(rt.side, "hw/joint_state", JointState, fifo=lockstep, sender=hw_name)
-    peers = _PeerBuffer(
+    peers = PeerBuffer(
         rt.inbox(peer_name, "pose", PeerPose, fifo=True, sender=peer_name), rt.counters,
         config.safety.stale_ticks + d if lockstep else None,
     )

@@ -94,10 +94,14 @@ def run_cmd(
     clock: Annotated[Clock | None, typer.Option(
         "--clock", help="Run on this clock instead of the scenario's own.",
     )] = None,
+    in_process: Annotated[bool, typer.Option(
+        "--in-process", help="Lockstep in this process, through the same fault channels "
+        "(network impairments only; no recording).")] = False,
 ) -> None:
     """Run a scenario with real processes and check its assertions (exit 1 on a failure)."""
     import time
 
+    from services.scenario.in_process import in_process_refusal
     from services.scenario.model import ScenarioError
     from services.scenario.runner import run_scenario, write_result
 
@@ -105,14 +109,19 @@ def run_cmd(
         sc = _load(scenario)
         if clock is not None:
             sc = sc.with_clock(plain(clock))
+        why = in_process_refusal(sc.cell_config()) if in_process else None
+        if why is not None:
+            raise ScenarioError(f"{sc.name}: {why}")
     except ScenarioError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     typer.echo(f"scenario {sc.name}: {sc.description}")
+    no_record = no_record or in_process
     if out is None and not no_record:
         out = Path("runs") / f"scenario-{sc.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     rrd = None if no_record else out / "recording.rrd"
-    result = run_scenario(sc, echo=typer.echo if logs else None, record_to=rrd)
+    result = run_scenario(sc, echo=typer.echo if logs else None, record_to=rrd,
+                          in_process=in_process)
     for a in result.assertions:
         typer.echo(_line(a, sc.clock))
     from rich.console import Console
@@ -146,10 +155,14 @@ def run_all_cmd(
         "--only", help="Comma-separated library names (default: all of them).")] = None,
     json_path: Annotated[Path | None, typer.Option(
         "--json", help="Write every result here (a list).")] = None,
+    in_process: Annotated[bool, typer.Option(
+        "--in-process", help="Run in this process what can be (lockstep, network "
+        "impairments only), the rest with processes.")] = False,
 ) -> None:
     """Run the library (no recordings): one line per scenario with its failed assertions;
     exit 1 if any scenario failed. With --clock realtime it measures the realtime figures of
     docs/faults.md."""
+    from services.scenario.in_process import in_process_refusal
     from services.scenario.model import ScenarioError, library_names
     from services.scenario.runner import run_scenario
 
@@ -163,13 +176,15 @@ def run_all_cmd(
         raise typer.Exit(2) from None
     results, failed = [], []
     for sc in scenarios:
-        result = run_scenario(sc)
+        here = in_process and in_process_refusal(sc.cell_config()) is None
+        result = run_scenario(sc, in_process=here)
         results.append(result.as_json())
         bad = [a for a in result.assertions if not a.ok]
         counted = [a for a in result.assertions if a.skipped is None]
         mark = "PASS" if result.passed else "FAIL"
+        where = "in process" if here else "processes"
         typer.echo(f"{mark} {sc.name:<29} {len(counted) - len(bad)}/{len(counted)} "
-                   f"({result.run.wall_s:.0f} s)"
+                   f"({result.run.wall_s:.0f} s, {where})"
                    + "".join(f"\n       {_line(a, sc.clock)}" for a in bad))
         if not result.passed:
             failed.append(sc.name)

@@ -3,7 +3,9 @@
 ``run_scenario(scenario)`` builds the cell configuration (overrides, operator, clock,
 ticks, the timeline as ``impairments``, a unique transport prefix), starts the services
 with :func:`services.orchestrator.run_cell` and the process-fault ``control`` hook,
-builds the run summary and evaluates every assertion.
+builds the run summary and evaluates every assertion. ``in_process=True`` runs the cell
+in this process instead (:mod:`services.scenario.in_process`: lockstep, network
+impairments only; the same records and counts).
 
 Recording: ``sinks`` are called with the :class:`ScenarioResult` after the run (its
 ``run.records``, ``config`` and ``summary``) — the place for a Rerun recording and a report.
@@ -21,7 +23,8 @@ from services.orchestrator import run_cell
 from services.scenario.assertions import AssertionResult
 from services.scenario.context import RunContext
 from services.scenario.figures import figures
-from services.scenario.model import Scenario, load_scenario
+from services.scenario.in_process import run_in_process
+from services.scenario.model import Scenario, ScenarioError, load_scenario
 from teleop_config.cell import with_updates
 from teleop_records.summary import build_summary
 
@@ -67,15 +70,19 @@ def run_scenario(
     on_progress: Callable[[int, int], None] | None = None,
     sinks: Iterable[Callable[[ScenarioResult], None]] = (),
     record_to: str | Path | None = None,
+    in_process: bool = False,
 ) -> ScenarioResult:
     """Run ``scenario`` (a model, a file or a library name) and evaluate its assertions.
 
     ``record_to``: an .rrd path; the recorder service records the run there (the processes
-    share one recording id).
+    share one recording id). ``in_process``: the one-process loop instead of the services
+    (no recording; a scenario it cannot run raises ``ScenarioError``).
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     config = scenario.cell_config(prefix)
+    if in_process and record_to is not None:
+        raise ScenarioError("an in-process run records nothing: drop the recording")
     if record_to is not None:
         sinks_cfg = with_updates(config.recorder.sinks, rrd_path=str(record_to))
         recorder = with_updates(config.recorder, sinks=sinks_cfg,
@@ -84,8 +91,11 @@ def run_scenario(
     log: list[dict] = []
     faults = scenario.process_faults
     control = fault_control(faults, config.run.rate_hz, log, scenario.timeout_s) if faults else None
-    run = run_cell(config, echo=echo, on_progress=on_progress, control=control,
-                   timeout_s=scenario.timeout_s)
+    if in_process:
+        run = run_in_process(config)
+    else:
+        run = run_cell(config, echo=echo, on_progress=on_progress, control=control,
+                       timeout_s=scenario.timeout_s)
     loops = {name: final.get("loop", {}) for name, final in sorted(run.finals.items())}
     rejected = {name: final.get("rejected", {}) for name, final in sorted(run.finals.items())}
     summary = build_summary(run.records, config, loops, rejected)

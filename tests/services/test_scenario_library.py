@@ -1,5 +1,10 @@
-"""Every library scenario, run with real processes in lockstep (``teleop scenario run``),
-and the reproducibility of impaired lockstep runs.
+"""Every library scenario in lockstep (``teleop scenario run``), and the reproducibility of
+impaired lockstep runs.
+
+A scenario of network impairments runs in this process (``--in-process``: the one-process
+loop with the same fault channels), one with process faults or e-stop presses with the
+service processes; that the two give the same records and counts is checked here on an
+impaired run of every channel kind and on a library scenario of each fault family.
 
 Each scenario's assertions were chosen to hold for the current controller; properties it
 misses are marked ``known_failure`` in the file (XFAIL; an XPASS fails the run).
@@ -13,8 +18,9 @@ import pytest
 from typer.testing import CliRunner
 
 from services.local import run_reference
-from services.scenario import Scenario, library_names, run_scenario
+from services.scenario import Scenario, library_names, load_scenario, run_scenario
 from services.scenario.cli import scenario_app
+from services.scenario.in_process import in_process_refusal
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
@@ -26,10 +32,17 @@ pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 RECORDED = ("corruption", "master_kill_contact")
 
 
+def _in_process(name: str) -> bool:
+    """Run here, not with processes: network impairments only, and not recorded."""
+    return name not in RECORDED and in_process_refusal(load_scenario(name).cell_config()) is None
+
+
 @pytest.mark.parametrize("name", library_names())
 def test_library_scenario_passes(name, tmp_path):
     out = tmp_path / f"{name}.json"
     record = ["--out", str(tmp_path / "run")] if name in RECORDED else ["--no-record"]
+    if _in_process(name):
+        record = ["--in-process"]
     result = CliRunner().invoke(scenario_app, ["run", name, "--json", str(out), *record])
     assert result.exit_code == 0, result.output
     if name in RECORDED:
@@ -63,12 +76,44 @@ def test_impaired_lockstep_runs_are_reproducible_bit_for_bit():
         {"kind": "duplicate", "stream": "slave/pose", "probability": 0.1},
         {"kind": "corrupt", "stream": "master/pose", "probability": 0.02},
     ])
-    first, second = run_scenario(sc), run_scenario(sc)
+    first, second, here = run_scenario(sc), run_scenario(sc), run_scenario(sc, in_process=True)
     assert first.run.ok and second.run.ok
-    assert first.run.records.equal(second.run.records) == []
+    for other in (second, here):
+        assert first.run.records.equal(other.run.records) == []
+        for service in ("master", "slave"):
+            assert _counts(first, service) == _counts(other, service)
+    assert first.run.finals["slave"]["rejected"]["undecodable"] > 0  # master/pose corrupted
+    assert first.run.finals["master"]["rejected"]["duplicate"] > 0  # slave/pose duplicated
+    assert first.run.finals["slave"]["rejected"]["duplicate"] == 0
+
+
+def _counts(result, service: str) -> dict:
+    return {k: v for k, v in result.run.finals[service]["rejected"].items() if v}
+
+
+#: A library scenario of each family of network impairments the in-process runs stand for
+#: (``corruption``, the one of codec rejections, runs with processes above).
+FAMILIES = ("blackout_contact", "stall_contact_30ms", "rate_limit", "duplicate_reorder")
+
+
+@pytest.mark.parametrize("name", FAMILIES)
+def test_a_library_scenario_in_process_equals_its_run_with_processes(name):
+    assert _in_process(name)
+    here, there = run_scenario(name, in_process=True), run_scenario(name)
+    assert there.run.ok and here.run.records.equal(there.run.records) == []
     for service in ("master", "slave"):
-        assert first.run.finals[service]["rejected"] == second.run.finals[service]["rejected"]
-    assert first.run.finals["slave"]["rejected"]["undecodable"] > 0
+        assert _counts(here, service) == _counts(there, service)
+    assert [a.ok for a in here.assertions] == [a.ok for a in there.assertions]
+
+
+def test_an_in_process_run_refuses_process_faults_and_estop_presses():
+    runner = CliRunner()
+    for name, what in (("master_kill_contact", "kill"), ("estop_contact", "estop")):
+        result = runner.invoke(scenario_app, ["run", name, "--in-process"])
+        assert result.exit_code == 2 and f"{what} entry" in result.output, result.output
+    result = runner.invoke(scenario_app, ["run", "jitter", "--in-process", "--clock",
+                                          "realtime"])
+    assert result.exit_code == 2 and "lockstep only" in result.output, result.output
 
 
 def test_a_channel_delay_equals_a_longer_cross_site_delay_of_the_reference():

@@ -9,8 +9,8 @@ from collections import deque
 import numpy as np
 import pytest
 
-from services.local import _DelayLine
 from services.nodes import build
+from services.pose_links import DelayLine
 from services.wire import StreamPublisher, torque_msg
 from teleop_config.cell import load_config
 from teleop_core.control.joint_impedance import JointImpedance, task_impedance
@@ -115,7 +115,7 @@ def _late_slave_loop(held: bool, late_ticks: int, ticks: int = 3000):
     motion = build.motion_of(cfg)
     master_arm, slave_arm = build.build_master_arm(cfg, motion), build.build_slave_arm(cfg)
     master, slave = build.build_master_control(cfg), build.build_slave_control(cfg)
-    to_slave, to_master = _DelayLine(1), _DelayLine(1)
+    to_slave, to_master = DelayLine(1), DelayLine(1)
     pub = StreamPublisher(None, "cell0/slave")
     queue: deque = deque()
     fastest, errors = 0.0, []
