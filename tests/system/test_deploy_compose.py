@@ -9,7 +9,8 @@
   network, the router listens where the others connect, all share one prefix, and each
   is of cell0 except profile two-cells' ``*-cell1`` services (cell1), whose recorder
   ``recorder-cells`` records both cells;
-* the Dockerfile copies what the package needs; the impairment script runs where netem is.
+* the Dockerfile copies what the package needs, and .dockerignore lets it in; the impairment
+  script runs where netem is.
 """
 
 from __future__ import annotations
@@ -209,6 +210,10 @@ def test_dockerfile_builds_from_python_311_slim_by_default_and_copies_every_pack
     assert {p.rstrip("*") for p in packages} <= set(copied)
     assert pyproject["project"]["readme"] in copied
     assert 'ENTRYPOINT ["teleop"]' in lines
+    # .dockerignore excludes everything ("*") and lets back in what the image copies
+    ignore = [ln.strip() for ln in (ROOT / ".dockerignore").read_text().splitlines()]
+    assert "*" in ignore
+    assert {source for source in copied if f"!{source}" not in ignore} == set()
 
 
 def test_impairment_script_is_valid_shell():
