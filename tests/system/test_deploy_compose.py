@@ -287,3 +287,17 @@ def test_impairment_script_puts_netem_on_every_interface_and_removes_it(tmp_path
                 assert f"qdisc replace dev {dev} root netem delay 7ms 0ms loss 1%" in calls
                 assert f"qdisc del dev {dev} root" in calls, "removed on SIGTERM"
             assert not any("dev lo" in call for call in calls), "lo is left alone"
+
+
+def test_the_realtime_override_gives_the_four_loops_fifo_within_the_engines_budget():
+    override = YAML(typ="safe").load((ROOT / "deploy" / "compose.realtime.yaml").read_text())
+    doc = load_compose()
+    for name, extra in override["services"].items():
+        doc["services"][name] = {**doc["services"][name], **extra}
+    assert schema_errors(doc) == []
+    loops = ("master-hw", "master", "slave", "slave-hw")
+    assert set(override["services"]) == set(loops)
+    assert all("SYS_NICE" in override["services"][n]["cap_add"] for n in loops)
+    budget = sum(override["services"][n]["cpu_rt_runtime"] for n in loops)
+    assert budget <= 900_000  # dockerd --cpu-rt-runtime=900000 (docs/deployment.md)
+    assert all(override["services"][n]["cpu_rt_period"] == 1_000_000 for n in loops)
